@@ -1,0 +1,112 @@
+// SparseQr: least squares by variable elimination with Householder QR (sparse multifrontal-style
+// QR one variable at a time, as in GTSAM's EliminateQR).
+//
+// For each variable v in the ordering, the factors that touch v and no earlier variable are
+// stacked into one dense column-major block over v and its separator S, and v's columns are
+// triangularized by Householder reflections. The top rows are the conditional
+//   R_v x_v + S_v x_S = d_v
+// (kept, in the workspace), the rows below become a new factor on S, owned by the first variable
+// of S in the ordering. Back-substitution in reverse order solves the conditionals. Normal
+// equations are never formed.
+//
+// Memory: one workspace buffer. Conditionals and pending factors grow from its bottom, the dense
+// block being eliminated sits at its top; pending factors that have been consumed are reclaimed by
+// compacting when the two would meet. Exhausting it is a status (kOutOfMemory), never a crash.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+#include "ddfsam/core/arena.hpp"
+#include "ddfsam/core/scalar.hpp"
+#include "ddfsam/core/span.hpp"
+#include "ddfsam/core/status.hpp"
+#include "ddfsam/linear/linear_system.hpp"
+#include "ddfsam/linear/ordering.hpp"
+
+namespace ddfsam::linear {
+
+struct SparseQrCapacity {
+  std::uint32_t max_variables = 0;
+  std::uint32_t max_factors = 0;  ///< Factors of the LinearSystem it is given.
+  std::size_t workspace_bytes = 0;
+};
+
+/// A conditional R_v x_v + S x_S = d of the eliminated system (a view into the solver).
+struct ConditionalView {
+  const VarIndex* keys = nullptr;  ///< keys[0] is the frontal variable, then its separator
+  std::uint32_t num_keys = 0;      ///< in elimination order.
+  std::uint32_t rows = 0;          ///< = dim of the frontal variable.
+  std::uint32_t cols = 0;          ///< Sum of the dims of all keys.
+  const Scalar* data = nullptr;    ///< rows x (cols + 1), row-major; last column is d.
+  Scalar at(std::uint32_t row, std::uint32_t col) const { return data[row * (cols + 1) + col]; }
+  Scalar rhs(std::uint32_t row) const { return data[row * (cols + 1) + cols]; }
+};
+
+class SparseQr {
+ public:
+  /// Workspace that holds the elimination of any system with these sizes, whatever the ordering:
+  /// dense fill of a problem of `total_dim` unknowns whose factors have at most `max_factor_rows`
+  /// rows each.
+  static std::size_t denseWorkspaceBound(std::uint32_t total_dim, std::uint32_t max_factor_rows);
+
+  static std::size_t requiredBytes(const SparseQrCapacity& capacity);
+  Status init(Arena& arena, const SparseQrCapacity& capacity);
+
+  /// Eliminates every variable of `system` in `ordering` (which must cover all of them). If
+  /// `damping` is given (system.totalDim() entries), the rows diag(damping) x = 0 are added on
+  /// each variable, which is how Levenberg-Marquardt damps without forming normal equations.
+  /// kSingular if a variable is not determined by its rows.
+  Status factorize(const LinearSystem& system, const Ordering& ordering, const Scalar* damping = nullptr);
+
+  /// Back-substitution: x (system.totalDim() entries, variables at system.offset(v)) minimizing
+  /// the factorized system. Requires a successful factorize().
+  Status solve(Scalar* x) const;
+
+  /// Minimum of the factorized objective, ||A x* - b||^2 (+ damping rows), from the rows the
+  /// elimination set aside.
+  Scalar residualSquaredNorm() const { return residual_; }
+  /// The conditional of variable v after factorize().
+  ConditionalView conditional(VarIndex v) const;
+  /// Largest workspace use so far, in bytes.
+  std::size_t workspaceHighWater() const { return high_water_; }
+  std::size_t workspaceCapacity() const { return workspace_bytes_; }
+
+ private:
+  struct Block {
+    std::size_t offset = 0;  // into workspace_, bytes
+    std::size_t bytes = 0;
+    std::uint32_t num_keys = 0;
+    std::uint32_t rows = 0;
+    std::uint32_t cols = 0;
+    std::uint8_t alive = 0;
+  };
+  const VarIndex* blockKeys(const Block& b) const;
+  Scalar* blockData(const Block& b) const;
+  static std::size_t blockBytes(std::uint32_t num_keys, std::uint32_t rows, std::uint32_t cols);
+  Status allocateBlock(std::uint32_t num_keys, std::uint32_t rows, std::uint32_t cols,
+                       std::size_t reserved_top, Block* out);
+  void compact();
+
+  SparseQrCapacity capacity_;
+  unsigned char* workspace_ = nullptr;
+  std::size_t workspace_bytes_ = 0;
+  std::size_t bottom_ = 0;
+  std::size_t high_water_ = 0;
+
+  Block* conditionals_ = nullptr;   // by variable
+  Block* contributions_ = nullptr;  // by creation
+  std::uint32_t* creation_ = nullptr;  // blocks in creation order: v (conditional) or kContribBit|c
+  std::uint32_t num_created_ = 0;
+  std::uint32_t num_contributions_ = 0;
+  std::int32_t* head_ = nullptr;    // first factor owned by variable (-1: none)
+  std::int32_t* next_ = nullptr;    // next factor of the same owner; originals then contributions
+  std::int32_t* column_ = nullptr;  // column of a variable in the current stack (-1: absent)
+  VarIndex* separator_ = nullptr;
+  const LinearSystem* system_ = nullptr;
+  const Ordering* ordering_ = nullptr;
+  Scalar residual_ = 0;
+  bool factorized_ = false;
+};
+
+}  // namespace ddfsam::linear

@@ -1,0 +1,111 @@
+// LocalMap: one robot's SAM in its own frame (module 1 of the method). Pose 0 sits at the origin,
+// held there by a prior; odometry adds poses; bearing-range measurements add landmarks by global
+// id, each initialized from its first observation; optimize() runs Levenberg-Marquardt with the
+// sparse Householder solver. All memory comes from the caller's buffer (requiredBytes(config)).
+// A call that fails returns its Status and leaves the map exactly as it was.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+#include "ddfsam/core/arena.hpp"
+#include "ddfsam/core/config.hpp"
+#include "ddfsam/core/matrix.hpp"
+#include "ddfsam/core/result.hpp"
+#include "ddfsam/core/status.hpp"
+#include "ddfsam/factors/bearing_range.hpp"
+#include "ddfsam/factors/pose_factors.hpp"
+#include "ddfsam/geometry/pose2.hpp"
+#include "ddfsam/linear/linear_system.hpp"
+#include "ddfsam/linear/ordering.hpp"
+#include "ddfsam/linear/sparse_qr.hpp"
+#include "ddfsam/local/landmark_index.hpp"
+#include "ddfsam/nonlinear/levenberg_marquardt.hpp"
+
+namespace ddfsam::local {
+
+using PoseIndex = std::uint32_t;
+
+/// Standard deviations of the prior that anchors pose 0 at the origin (the gauge).
+struct AnchorSigmas {
+  Scalar x = Scalar(1e-3);
+  Scalar y = Scalar(1e-3);
+  Scalar theta = Scalar(1e-3);
+};
+
+class LocalMap {
+ public:
+  /// Bytes init() needs for `config` (exact: the same layout code runs in counting mode).
+  static std::size_t requiredBytes(const Config& config);
+
+  /// Lays the map out in [buffer, buffer + bytes) and creates pose 0 at the origin.
+  Status init(const Config& config, void* buffer, std::size_t bytes, const AnchorSigmas& anchor = {});
+
+  /// Adds the next pose, `odometry` (previous^-1 * new, measured) after the last one, with a full
+  /// 3x3 information matrix. The new pose is initialized by dead reckoning from the current
+  /// estimate of the last pose. Returns the new pose's index.
+  Result<PoseIndex> addPose(const geometry::Pose2& odometry, const Mat3& information);
+
+  /// Adds a bearing (radians, in the pose's frame) and range (metres, > 0) from pose `pose` to
+  /// landmark `id`. A landmark seen for the first time is initialized from this observation.
+  Status addBearingRange(PoseIndex pose, LandmarkId id, Scalar bearing, Scalar range,
+                         Scalar sigma_bearing, Scalar sigma_range);
+
+  /// Optimizes all poses and landmarks from the current estimate.
+  nonlinear::LmSummary optimize(const nonlinear::LmParams& params = {});
+
+  std::uint32_t numPoses() const { return num_poses_; }
+  std::uint32_t numLandmarks() const { return num_landmarks_; }
+  std::uint32_t numMeasurements() const { return num_measurements_; }
+  Result<geometry::Pose2> pose(PoseIndex index) const;
+  Result<geometry::Point2> landmark(LandmarkId id) const;
+  bool hasLandmark(LandmarkId id) const { return index_.find(id) != LandmarkIndex::kAbsent; }
+  /// Global id of the k-th landmark (in order of first observation), k < numLandmarks().
+  LandmarkId landmarkIdAt(std::uint32_t k) const { return landmark_ids_[k]; }
+
+  /// 1/2 sum of squared whitened residuals at the current estimate (kDegenerate geometry gives NaN).
+  Scalar cost() const;
+
+  /// Bytes of the caller buffer in use, and the solver workspace's high-water mark.
+  std::size_t bytesUsed() const { return bytes_used_; }
+  std::size_t solverWorkspaceHighWater() const { return solver_.workspaceHighWater(); }
+
+ private:
+  friend class LocalProblem;
+  struct Measurement {
+    PoseIndex pose;
+    std::uint32_t landmark;  // local slot
+    factors::BearingRange factor;
+  };
+  Status layOut(Arena& arena, const Config& config);
+  Status linearize(linear::LinearSystem& system) const;
+  Scalar costAt(const geometry::Pose2* poses, const geometry::Point2* landmarks) const;
+
+  Config config_;
+  geometry::Pose2* poses_ = nullptr;
+  geometry::Pose2* candidate_poses_ = nullptr;
+  geometry::Point2* landmarks_ = nullptr;
+  geometry::Point2* candidate_landmarks_ = nullptr;
+  LandmarkId* landmark_ids_ = nullptr;
+  factors::PriorPose2 anchor_;
+  factors::BetweenPose2* odometry_ = nullptr;  // odometry_[i] links pose i to pose i + 1
+  Measurement* measurements_ = nullptr;
+  // Variable v of the linear system: poses and landmarks in order of creation.
+  std::uint32_t* pose_variable_ = nullptr;
+  std::uint32_t* landmark_variable_ = nullptr;
+  std::uint8_t* variable_dims_ = nullptr;
+  std::uint32_t num_variables_ = 0;
+  LandmarkIndex index_;
+  linear::LinearSystem system_;
+  linear::Ordering ordering_;
+  linear::MinimumDegree minimum_degree_;
+  linear::SparseQr solver_;
+  nonlinear::LmWorkspace lm_workspace_;
+  std::uint32_t num_poses_ = 0;
+  std::uint32_t num_landmarks_ = 0;
+  std::uint32_t num_measurements_ = 0;
+  std::size_t bytes_used_ = 0;
+  bool initialized_ = false;
+};
+
+}  // namespace ddfsam::local

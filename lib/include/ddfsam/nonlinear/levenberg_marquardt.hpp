@@ -1,0 +1,194 @@
+// Levenberg-Marquardt trust region over any nonlinear least-squares problem that can linearize
+// itself into a LinearSystem. Damping enters as extra rows of the QR (never as normal equations),
+// steps are accepted by the gain ratio (actual / predicted decrease), lambda follows Nielsen's
+// update. Cost is 1/2 the sum of squared whitened residuals.
+//
+// A Problem provides:
+//   Status linearize(linear::LinearSystem& system);  // whitened A, b = -residual, at the estimate
+//   Scalar cost() const;                              // at the estimate
+//   Status evaluateCandidate(const Scalar* delta, Scalar* cost);  // cost at estimate (+) delta
+//   void acceptCandidate();                           // estimate = estimate (+) delta (last one)
+// The variables, their dims and the sparsity must not change between linearize() calls of one
+// optimize() (the ordering is computed once).
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+
+#include "ddfsam/core/arena.hpp"
+#include "ddfsam/core/status.hpp"
+#include "ddfsam/linear/linear_system.hpp"
+#include "ddfsam/linear/ordering.hpp"
+#include "ddfsam/linear/sparse_qr.hpp"
+
+namespace ddfsam::nonlinear {
+
+struct LmParams {
+  std::uint32_t max_iterations = 100;  ///< Linearizations at most.
+  Scalar initial_lambda = Scalar(1e-5);
+  Scalar max_lambda = Scalar(1e12);    ///< Past this the trust region has collapsed: kDiverged.
+  Scalar relative_cost_tolerance = Scalar(1e-10);  ///< Stop when an accepted step gains less (relative).
+  Scalar absolute_cost_tolerance = Scalar(1e-14);  ///< Stop when the cost is below this.
+  Scalar step_tolerance = Scalar(1e-10);           ///< Stop when the accepted step's norm is below this.
+  Scalar min_gain_ratio = Scalar(1e-3);            ///< Accept a step when actual/predicted exceeds this.
+  /// Damping diag(lambda * clamp(diag(A^T A))) (Marquardt scaling) instead of lambda * I.
+  bool scale_by_diagonal = true;
+};
+
+enum class LmTermination : std::uint8_t {
+  kNone = 0,
+  kCostTolerance,       ///< Relative or absolute cost change below tolerance.
+  kStepTolerance,       ///< Step norm below tolerance.
+  kMaxIterations,       ///< Iteration limit reached (status kNotConverged).
+  kLambdaLimit,         ///< No step reduces the cost (status kDiverged, or ok at a minimum).
+  kLinearSolveFailed,   ///< The factorization failed (status carries why).
+};
+
+struct LmSummary {
+  Status status = Status::kOk;
+  LmTermination termination = LmTermination::kNone;
+  std::uint32_t iterations = 0;      ///< Accepted steps.
+  std::uint32_t linear_solves = 0;   ///< Factorizations, rejected steps included.
+  std::uint32_t rejected_steps = 0;
+  Scalar initial_cost = 0;
+  Scalar final_cost = 0;
+  Scalar final_lambda = 0;
+};
+
+/// The scratch an optimizer needs for problems of up to `max_total_dim` unknowns.
+class LmWorkspace {
+ public:
+  static std::size_t requiredBytes(std::uint32_t max_total_dim) {
+    Arena counter;
+    LmWorkspace probe;
+    (void)probe.init(counter, max_total_dim);
+    return counter.used();
+  }
+  Status init(Arena& arena, std::uint32_t max_total_dim) {
+    delta = arena.allocate<Scalar>(max_total_dim);
+    damping = arena.allocate<Scalar>(max_total_dim);
+    diagonal = arena.allocate<Scalar>(max_total_dim);
+    if (arena.counting()) return Status::kOk;
+    if (arena.failed()) return Status::kOutOfMemory;
+    capacity = max_total_dim;
+    return Status::kOk;
+  }
+  Scalar* delta = nullptr;
+  Scalar* damping = nullptr;
+  Scalar* diagonal = nullptr;
+  std::uint32_t capacity = 0;
+};
+
+/// Column sums of squares of A: the diagonal of A^T A, without forming it.
+void jacobianColumnSquares(const linear::LinearSystem& system, Scalar* out);
+
+template <typename Problem>
+LmSummary optimizeLm(Problem& problem, const LmParams& params, linear::LinearSystem& system,
+                     const linear::Ordering& ordering, linear::SparseQr& solver, LmWorkspace& ws) {
+  LmSummary summary;
+  Scalar cost = problem.cost();
+  summary.initial_cost = summary.final_cost = cost;
+  if (!(cost == cost)) {
+    summary.status = Status::kNonFinite;
+    return summary;
+  }
+  Scalar lambda = params.initial_lambda;
+  Scalar nu = 2;
+  bool relinearize = true;
+  const std::uint32_t max_linearizations = params.max_iterations;
+  std::uint32_t linearizations = 0;
+  while (true) {
+    if (cost <= params.absolute_cost_tolerance) {
+      summary.termination = LmTermination::kCostTolerance;
+      break;
+    }
+    if (relinearize) {
+      if (linearizations == max_linearizations) {
+        summary.termination = LmTermination::kMaxIterations;
+        summary.status = Status::kNotConverged;
+        break;
+      }
+      const Status st = problem.linearize(system);
+      if (st != Status::kOk) {
+        summary.status = st;
+        summary.termination = LmTermination::kLinearSolveFailed;
+        break;
+      }
+      ++linearizations;
+      if (system.totalDim() > ws.capacity) {
+        summary.status = Status::kCapacityExceeded;
+        break;
+      }
+      jacobianColumnSquares(system, ws.diagonal);
+      relinearize = false;
+    }
+    const std::uint32_t n = system.totalDim();
+    for (std::uint32_t i = 0; i < n; ++i) {
+      Scalar d = 1;
+      if (params.scale_by_diagonal) {
+        d = ws.diagonal[i];
+        if (d < Scalar(1e-6)) d = Scalar(1e-6);
+        if (d > Scalar(1e32)) d = Scalar(1e32);
+      }
+      ws.damping[i] = std::sqrt(lambda * d);
+    }
+    Status st = solver.factorize(system, ordering, ws.damping);
+    ++summary.linear_solves;
+    if (st == Status::kOk) st = solver.solve(ws.delta);
+    if (st != Status::kOk) {
+      summary.status = st;
+      summary.termination = LmTermination::kLinearSolveFailed;
+      break;
+    }
+    // Predicted decrease of the undamped model: 1/2 (||b||^2 - ||A delta - b||^2).
+    const Scalar model_cost = Scalar(0.5) * system.residualSquaredNorm(ws.delta);
+    const Scalar predicted = cost - model_cost;
+    Scalar candidate_cost = 0;
+    st = problem.evaluateCandidate(ws.delta, &candidate_cost);
+    const bool valid = st == Status::kOk && candidate_cost == candidate_cost;
+    const Scalar actual = cost - candidate_cost;
+    const Scalar rho = (valid && predicted > 0) ? actual / predicted : Scalar(-1);
+    Scalar step_norm2 = 0;
+    for (std::uint32_t i = 0; i < n; ++i) step_norm2 += ws.delta[i] * ws.delta[i];
+
+    if (rho > params.min_gain_ratio) {
+      problem.acceptCandidate();
+      ++summary.iterations;
+      const Scalar previous = cost;
+      cost = candidate_cost;
+      const Scalar t = 2 * rho - 1;
+      Scalar factor = 1 - t * t * t;
+      if (factor < Scalar(1) / 3) factor = Scalar(1) / 3;
+      lambda *= factor;
+      nu = 2;
+      relinearize = true;
+      if (previous - cost <= params.relative_cost_tolerance * previous) {
+        summary.termination = LmTermination::kCostTolerance;
+        break;
+      }
+      if (std::sqrt(step_norm2) <= params.step_tolerance) {
+        summary.termination = LmTermination::kStepTolerance;
+        break;
+      }
+    } else {
+      ++summary.rejected_steps;
+      // A step too small to change anything means we sit at the minimum already.
+      if (std::sqrt(step_norm2) <= params.step_tolerance) {
+        summary.termination = LmTermination::kStepTolerance;
+        break;
+      }
+      lambda *= nu;
+      nu *= 2;
+      if (lambda > params.max_lambda) {
+        summary.termination = LmTermination::kLambdaLimit;
+        summary.status = Status::kDiverged;
+        break;
+      }
+    }
+  }
+  summary.final_cost = cost;
+  summary.final_lambda = lambda;
+  return summary;
+}
+
+}  // namespace ddfsam::nonlinear

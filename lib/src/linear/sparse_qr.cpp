@@ -1,0 +1,363 @@
+#include "ddfsam/linear/sparse_qr.hpp"
+
+#include <cmath>
+#include <cstring>
+
+#include "ddfsam/core/matrix.hpp"
+#include "ddfsam/linear/householder.hpp"
+
+namespace ddfsam::linear {
+
+namespace {
+
+constexpr std::uint32_t kContributionBit = 0x80000000u;
+constexpr std::size_t kBlockAlign = 16;
+
+std::size_t alignUp(std::size_t x, std::size_t a) { return (x + a - 1) & ~(a - 1); }
+
+// A row block of the stack: what an original factor and a pending contribution have in common.
+struct RowBlock {
+  const VarIndex* keys;
+  std::uint32_t num_keys;
+  std::uint32_t rows;
+  std::uint32_t cols;
+  const Scalar* data;
+};
+
+}  // namespace
+
+std::size_t SparseQr::blockBytes(std::uint32_t num_keys, std::uint32_t rows, std::uint32_t cols) {
+  return alignUp(sizeof(VarIndex) * num_keys, kBlockAlign) +
+         alignUp(sizeof(Scalar) * static_cast<std::size_t>(rows) * (cols + 1), kBlockAlign);
+}
+
+std::size_t SparseQr::denseWorkspaceBound(std::uint32_t total_dim, std::uint32_t max_factor_rows) {
+  const std::size_t n = total_dim;
+  const std::size_t s = sizeof(Scalar);
+  // Conditionals of a dense R: n(n+1)/2 + n scalars and at most n keys each; live pending factors
+  // of the same size again; the stack of one step with one factor's rows of headroom above the
+  // n rows a compression leaves; the step's own outputs; alignment slack for every block.
+  const std::size_t conditionals = s * (n * (n + 1) / 2 + n) + sizeof(VarIndex) * n * n;
+  const std::size_t pending = conditionals;
+  const std::size_t stack = s * (n + 1) * (2 * n + 1 + max_factor_rows);
+  const std::size_t outputs = 2 * (s * (n + 1) * (n + 1) + sizeof(VarIndex) * n);
+  return conditionals + pending + stack + outputs + 4 * kBlockAlign * (n + 2);
+}
+
+std::size_t SparseQr::requiredBytes(const SparseQrCapacity& capacity) {
+  Arena counter;
+  SparseQr probe;
+  (void)probe.init(counter, capacity);
+  return counter.used();
+}
+
+Status SparseQr::init(Arena& arena, const SparseQrCapacity& capacity) {
+  factorized_ = false;
+  const std::uint32_t nv = capacity.max_variables;
+  conditionals_ = arena.allocate<Block>(nv);
+  contributions_ = arena.allocate<Block>(nv);
+  creation_ = arena.allocate<std::uint32_t>(2 * static_cast<std::size_t>(nv));
+  head_ = arena.allocate<std::int32_t>(nv);
+  next_ = arena.allocate<std::int32_t>(static_cast<std::size_t>(capacity.max_factors) + nv);
+  column_ = arena.allocate<std::int32_t>(nv);
+  separator_ = arena.allocate<VarIndex>(nv);
+  workspace_ = static_cast<unsigned char*>(arena.allocateBytes(capacity.workspace_bytes, kBlockAlign));
+  if (arena.counting()) return Status::kOk;
+  if (arena.failed()) return Status::kOutOfMemory;
+  capacity_ = capacity;
+  workspace_bytes_ = capacity.workspace_bytes;
+  high_water_ = 0;
+  return Status::kOk;
+}
+
+const VarIndex* SparseQr::blockKeys(const Block& b) const {
+  return reinterpret_cast<const VarIndex*>(workspace_ + b.offset);
+}
+
+Scalar* SparseQr::blockData(const Block& b) const {
+  return reinterpret_cast<Scalar*>(workspace_ + b.offset + alignUp(sizeof(VarIndex) * b.num_keys, kBlockAlign));
+}
+
+void SparseQr::compact() {
+  // Slide every live block down over the dead ones, in creation order (offsets only decrease,
+  // so memmove never overwrites a block not yet moved).
+  std::size_t write = 0;
+  for (std::uint32_t i = 0; i < num_created_; ++i) {
+    const std::uint32_t id = creation_[i];
+    Block& b = (id & kContributionBit) ? contributions_[id & ~kContributionBit] : conditionals_[id];
+    if (!b.alive) continue;
+    if (b.offset != write) std::memmove(workspace_ + write, workspace_ + b.offset, b.bytes);
+    b.offset = write;
+    write += b.bytes;
+  }
+  bottom_ = write;
+}
+
+Status SparseQr::allocateBlock(std::uint32_t num_keys, std::uint32_t rows, std::uint32_t cols,
+                               std::size_t reserved_top, Block* out) {
+  const std::size_t bytes = blockBytes(num_keys, rows, cols);
+  if (bytes > workspace_bytes_ - reserved_top - bottom_) return Status::kOutOfMemory;
+  out->offset = bottom_;
+  out->bytes = bytes;
+  out->num_keys = num_keys;
+  out->rows = rows;
+  out->cols = cols;
+  out->alive = 1;
+  bottom_ += bytes;
+  return Status::kOk;
+}
+
+Status SparseQr::factorize(const LinearSystem& system, const Ordering& ordering, const Scalar* damping) {
+  factorized_ = false;
+  if (workspace_ == nullptr) return Status::kNotInitialized;
+  const std::uint32_t nv = system.numVariables();
+  const std::uint32_t nf = system.numFactors();
+  if (nv > capacity_.max_variables || nf > capacity_.max_factors) return Status::kCapacityExceeded;
+  if (ordering.size() != nv) return Status::kInvalidArgument;
+  system_ = &system;
+  ordering_ = &ordering;
+  residual_ = 0;
+  bottom_ = 0;
+  num_created_ = 0;
+  num_contributions_ = 0;
+  for (std::uint32_t v = 0; v < nv; ++v) {
+    head_[v] = -1;
+    column_[v] = -1;
+    conditionals_[v].alive = 0;
+  }
+  // Each factor is consumed by the first of its variables to be eliminated.
+  for (std::uint32_t f = 0; f < nf; ++f) {
+    const FactorView view = system.factor(f);
+    VarIndex owner = view.keys[0];
+    for (std::uint32_t k = 1; k < view.num_keys; ++k)
+      if (ordering.position(view.keys[k]) < ordering.position(owner)) owner = view.keys[k];
+    next_[f] = head_[owner];
+    head_[owner] = static_cast<std::int32_t>(f);
+  }
+  const std::int32_t first_contribution = static_cast<std::int32_t>(capacity_.max_factors);
+  auto rowBlock = [&](std::int32_t ref) {
+    if (ref < first_contribution) {
+      const FactorView view = system.factor(static_cast<std::uint32_t>(ref));
+      return RowBlock{view.keys, view.num_keys, view.rows, view.cols, view.data};
+    }
+    const Block& b = contributions_[ref - first_contribution];
+    return RowBlock{blockKeys(b), b.num_keys, b.rows, b.cols, blockData(b)};
+  };
+
+  for (std::uint32_t step = 0; step < nv; ++step) {
+    const VarIndex v = ordering.at(step);
+    const std::uint32_t dv = system.dim(v);
+
+    // 1. The separator: every other variable of the factors v owns, in elimination order.
+    std::uint32_t ns = 0;
+    std::uint32_t rows_total = damping != nullptr ? dv : 0;
+    std::uint32_t max_block_rows = 0;
+    column_[v] = 0;
+    for (std::int32_t ref = head_[v]; ref != -1; ref = next_[ref]) {
+      const RowBlock block = rowBlock(ref);
+      rows_total += block.rows;
+      if (block.rows > max_block_rows) max_block_rows = block.rows;
+      for (std::uint32_t k = 0; k < block.num_keys; ++k) {
+        const VarIndex u = block.keys[k];
+        if (column_[u] == -1) {
+          column_[u] = -2;
+          separator_[ns++] = u;
+        }
+      }
+    }
+    for (std::uint32_t i = 1; i < ns; ++i) {
+      const VarIndex u = separator_[i];
+      std::uint32_t j = i;
+      for (; j > 0 && ordering.position(separator_[j - 1]) > ordering.position(u); --j)
+        separator_[j] = separator_[j - 1];
+      separator_[j] = u;
+    }
+    std::uint32_t n = dv;
+    for (std::uint32_t i = 0; i < ns; ++i) {
+      column_[separator_[i]] = static_cast<std::int32_t>(n);
+      n += system.dim(separator_[i]);
+    }
+    auto clearColumns = [&]() {
+      column_[v] = -1;
+      for (std::uint32_t i = 0; i < ns; ++i) column_[separator_[i]] = -1;
+    };
+    if (rows_total < dv) {
+      clearColumns();
+      return Status::kSingular;
+    }
+    const std::uint32_t width = n + 1;
+
+    // 2. Room: the step's outputs are reserved, the stack takes what is left at the top. When the
+    //    stack cannot hold every row at once it is compressed (triangularized) as it fills.
+    const std::uint32_t out_rows = (rows_total < n ? rows_total : n) - dv;
+    const std::size_t reserved_out = blockBytes(1 + ns, dv, n) + blockBytes(ns, out_rows, n - dv);
+    const std::size_t row_bytes = sizeof(Scalar) * width;
+    const std::uint32_t min_rows = (n + max_block_rows + dv < rows_total) ? n + max_block_rows + dv : rows_total;
+    auto availableRows = [&]() -> std::size_t {
+      const std::size_t used = bottom_ + reserved_out + kBlockAlign;
+      return used >= workspace_bytes_ ? 0 : (workspace_bytes_ - used) / row_bytes;
+    };
+    if (availableRows() < rows_total) compact();
+    std::size_t cap = availableRows();
+    if (cap < min_rows) {
+      clearColumns();
+      return Status::kOutOfMemory;
+    }
+    const std::uint32_t ld = cap < rows_total ? static_cast<std::uint32_t>(cap) : rows_total;
+    const std::size_t stack_bytes = row_bytes * ld;
+    const std::size_t stack_offset = (workspace_bytes_ - stack_bytes) & ~(kBlockAlign - 1);
+    Scalar* M = reinterpret_cast<Scalar*>(workspace_ + stack_offset);
+    for (std::size_t i = 0; i < static_cast<std::size_t>(ld) * width; ++i) M[i] = 0;
+    const std::size_t in_use = bottom_ + reserved_out + (workspace_bytes_ - stack_offset);
+    if (in_use > high_water_) high_water_ = in_use;
+
+    // 3. Stack the rows.
+    std::uint32_t filled = 0;
+    auto compress = [&]() {
+      const std::uint32_t k = filled < n ? filled : n;
+      householderTriangularize(M, static_cast<int>(filled), static_cast<int>(width), static_cast<int>(ld),
+                               static_cast<int>(k));
+      for (std::uint32_t i = n; i < filled; ++i) {
+        residual_ += M[i + static_cast<std::size_t>(n) * ld] * M[i + static_cast<std::size_t>(n) * ld];
+        M[i + static_cast<std::size_t>(n) * ld] = 0;
+      }
+      if (filled > n) filled = n;
+    };
+    if (damping != nullptr) {
+      const Scalar* dmp = damping + system.offset(v);
+      for (std::uint32_t j = 0; j < dv; ++j) M[j + static_cast<std::size_t>(j) * ld] = dmp[j];
+      filled = dv;
+    }
+    for (std::int32_t ref = head_[v]; ref != -1; ref = next_[ref]) {
+      const RowBlock block = rowBlock(ref);
+      if (filled + block.rows > ld) compress();
+      const std::uint32_t stride = block.cols + 1;
+      std::uint32_t fc = 0;
+      for (std::uint32_t k = 0; k < block.num_keys; ++k) {
+        const VarIndex u = block.keys[k];
+        const std::uint32_t d = system.dim(u);
+        Scalar* dst = M + filled + static_cast<std::size_t>(column_[u]) * ld;
+        for (std::uint32_t j = 0; j < d; ++j)
+          for (std::uint32_t r = 0; r < block.rows; ++r) dst[r + static_cast<std::size_t>(j) * ld] = block.data[r * stride + fc + j];
+        fc += d;
+      }
+      Scalar* rhs = M + filled + static_cast<std::size_t>(n) * ld;
+      for (std::uint32_t r = 0; r < block.rows; ++r) rhs[r] = block.data[r * stride + block.cols];
+      filled += block.rows;
+      if (ref >= first_contribution) contributions_[ref - first_contribution].alive = 0;
+    }
+
+    // 4. Eliminate. With more rows than columns the whole block is triangularized, which leaves at
+    //    most n rows to pass on; otherwise only v's columns are, which is all that is needed.
+    Scalar column_norm[8];
+    Scalar* norms = dv <= 8 ? column_norm : nullptr;
+    if (norms != nullptr)
+      for (std::uint32_t j = 0; j < dv; ++j) {
+        Scalar s = 0;
+        for (std::uint32_t i = 0; i < filled; ++i) s += M[i + static_cast<std::size_t>(j) * ld] * M[i + static_cast<std::size_t>(j) * ld];
+        norms[j] = std::sqrt(s);
+      }
+    std::uint32_t rows_after = filled;
+    if (filled > n) {
+      compress();
+      rows_after = n;
+    } else {
+      householderTriangularize(M, static_cast<int>(filled), static_cast<int>(width), static_cast<int>(ld),
+                               static_cast<int>(dv));
+    }
+    for (std::uint32_t j = 0; j < dv; ++j) {
+      const Scalar diag = std::abs(M[j + static_cast<std::size_t>(j) * ld]);
+      const Scalar scale = norms != nullptr ? norms[j] : Scalar(1);
+      if (!(diag > Scalar(1e3) * kEpsilon * scale) || !isFinite(diag)) {
+        clearColumns();
+        return Status::kSingular;
+      }
+    }
+
+    // 5. Keep the conditional (rows 0..dv-1), row-major.
+    Block& cond = conditionals_[v];
+    Status status = allocateBlock(1 + ns, dv, n, workspace_bytes_ - stack_offset, &cond);
+    if (status != Status::kOk) {
+      clearColumns();
+      return status;
+    }
+    creation_[num_created_++] = v;
+    {
+      VarIndex* keys = const_cast<VarIndex*>(blockKeys(cond));
+      keys[0] = v;
+      for (std::uint32_t i = 0; i < ns; ++i) keys[1 + i] = separator_[i];
+      Scalar* data = blockData(cond);
+      for (std::uint32_t r = 0; r < dv; ++r)
+        for (std::uint32_t c = 0; c < width; ++c) data[r * width + c] = M[r + static_cast<std::size_t>(c) * ld];
+    }
+
+    // 6. The rows below become a factor on the separator, or residual if there is none.
+    if (rows_after > dv) {
+      if (ns == 0) {
+        for (std::uint32_t i = dv; i < rows_after; ++i)
+          residual_ += M[i + static_cast<std::size_t>(n) * ld] * M[i + static_cast<std::size_t>(n) * ld];
+      } else {
+        const std::uint32_t c_idx = num_contributions_++;
+        Block& contrib = contributions_[c_idx];
+        status = allocateBlock(ns, rows_after - dv, n - dv, workspace_bytes_ - stack_offset, &contrib);
+        if (status != Status::kOk) {
+          clearColumns();
+          return status;
+        }
+        creation_[num_created_++] = kContributionBit | c_idx;
+        VarIndex* keys = const_cast<VarIndex*>(blockKeys(contrib));
+        for (std::uint32_t i = 0; i < ns; ++i) keys[i] = separator_[i];
+        Scalar* data = blockData(contrib);
+        const std::uint32_t cw = n - dv + 1;
+        for (std::uint32_t r = 0; r < contrib.rows; ++r)
+          for (std::uint32_t c = 0; c < cw; ++c) data[r * cw + c] = M[(dv + r) + static_cast<std::size_t>(dv + c) * ld];
+        const VarIndex owner = separator_[0];
+        const std::int32_t ref = first_contribution + static_cast<std::int32_t>(c_idx);
+        next_[ref] = head_[owner];
+        head_[owner] = ref;
+      }
+    }
+    clearColumns();
+  }
+  factorized_ = true;
+  return Status::kOk;
+}
+
+Status SparseQr::solve(Scalar* x) const {
+  if (!factorized_) return Status::kNotInitialized;
+  if (x == nullptr) return Status::kInvalidArgument;
+  const LinearSystem& system = *system_;
+  for (std::uint32_t step = ordering_->size(); step-- > 0;) {
+    const VarIndex v = ordering_->at(step);
+    const ConditionalView cond = conditional(v);
+    const std::uint32_t dv = cond.rows;
+    Scalar* xv = x + system.offset(v);
+    for (std::uint32_t i = dv; i-- > 0;) {
+      Scalar s = cond.rhs(i);
+      std::uint32_t col = dv;
+      for (std::uint32_t k = 1; k < cond.num_keys; ++k) {
+        const VarIndex u = cond.keys[k];
+        const Scalar* xu = x + system.offset(u);
+        for (std::uint32_t j = 0; j < system.dim(u); ++j) s -= cond.at(i, col + j) * xu[j];
+        col += system.dim(u);
+      }
+      for (std::uint32_t j = i + 1; j < dv; ++j) s -= cond.at(i, j) * xv[j];
+      xv[i] = s / cond.at(i, i);
+    }
+  }
+  return Status::kOk;
+}
+
+ConditionalView SparseQr::conditional(VarIndex v) const {
+  DDF_ASSERT(factorized_ && v < system_->numVariables());
+  const Block& b = conditionals_[v];
+  ConditionalView view;
+  view.keys = blockKeys(b);
+  view.num_keys = b.num_keys;
+  view.rows = b.rows;
+  view.cols = b.cols;
+  view.data = blockData(b);
+  return view;
+}
+
+}  // namespace ddfsam::linear
