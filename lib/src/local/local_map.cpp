@@ -227,6 +227,23 @@ nonlinear::LmSummary LocalMap::optimize(const nonlinear::LmParams& params) {
   return nonlinear::optimizeLm(problem, params, system_, ordering_, solver_, lm_workspace_);
 }
 
+Status LocalMap::setPoseEstimate(PoseIndex index, const Pose2& pose) {
+  if (!initialized_) return Status::kNotInitialized;
+  if (index >= num_poses_) return Status::kNotFound;
+  if (!isFinite(pose.x()) || !isFinite(pose.y()) || !isFinite(pose.theta())) return Status::kNonFinite;
+  poses_[index] = pose;
+  return Status::kOk;
+}
+
+Status LocalMap::setLandmarkEstimate(LandmarkId id, const Point2& point) {
+  if (!initialized_) return Status::kNotInitialized;
+  const std::uint32_t slot = index_.find(id);
+  if (slot == LandmarkIndex::kAbsent) return Status::kNotFound;
+  if (!isFinite(point.x) || !isFinite(point.y)) return Status::kNonFinite;
+  landmarks_[slot] = point;
+  return Status::kOk;
+}
+
 Result<Pose2> LocalMap::pose(PoseIndex index) const {
   if (!initialized_) return Status::kNotInitialized;
   if (index >= num_poses_) return Status::kNotFound;

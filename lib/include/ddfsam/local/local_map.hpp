@@ -51,6 +51,11 @@ class LocalMap {
   Status addBearingRange(PoseIndex pose, LandmarkId id, Scalar bearing, Scalar range,
                          Scalar sigma_bearing, Scalar sigma_range);
 
+  /// Overrides the current estimate of a pose or landmark (an initial guess from elsewhere, or a
+  /// test's perturbation). kNotFound for an unknown index or id, kNonFinite for NaN/Inf.
+  Status setPoseEstimate(PoseIndex index, const geometry::Pose2& pose);
+  Status setLandmarkEstimate(LandmarkId id, const geometry::Point2& point);
+
   /// Optimizes all poses and landmarks from the current estimate.
   nonlinear::LmSummary optimize(const nonlinear::LmParams& params = {});
 
