@@ -4,6 +4,73 @@
 
 namespace ddfsam::linear {
 
+namespace {
+
+// Reflects rows [p, end) so that column j becomes beta * e_p there; applies it to columns j+1..n-1.
+// Returns false if the column is already zero on those rows.
+bool reflect(Scalar* a, int n, int lda, int j, int p, int end) {
+  Scalar* col = a + static_cast<long>(j) * lda;
+  // Scale by the largest entry so that the sum of squares cannot overflow or underflow, which
+  // matters in float builds.
+  Scalar scale = 0;
+  for (int i = p; i < end; ++i) {
+    const Scalar v = std::abs(col[i]);
+    if (v > scale) scale = v;
+  }
+  if (scale == 0) return false;
+  const Scalar inv_scale = Scalar(1) / scale;
+  Scalar sum = 0;
+  for (int i = p; i < end; ++i) {
+    const Scalar v = col[i] * inv_scale;
+    sum += v * v;
+  }
+  const Scalar norm = scale * std::sqrt(sum);
+  const Scalar alpha = col[p];
+  const Scalar beta = alpha >= 0 ? -norm : norm;  // opposite sign of alpha: no cancellation
+  if (end - p == 1) return true;  // a single row is already triangular
+  // H = I - tau v v^T with v(p) = 1, v(i) = col[i] / (alpha - beta); H x = beta e_p.
+  const Scalar tau = (beta - alpha) / beta;
+  const Scalar inv_v0 = Scalar(1) / (alpha - beta);
+  for (int i = p + 1; i < end; ++i) col[i] *= inv_v0;
+  // Apply H to the columns to the right.
+  const Scalar* v = col;
+  for (int c = j + 1; c < n; ++c) {
+    Scalar* target = a + static_cast<long>(c) * lda;
+    // Four partial sums: a single-accumulator dot product cannot be vectorized without
+    // reassociation, and this loop is the solver's hot spot. The order is fixed, so results stay
+    // deterministic.
+    Scalar s0 = 0, s1 = 0, s2 = 0, s3 = 0;
+    int i = p + 1;
+    for (; i + 4 <= end; i += 4) {
+      s0 += v[i] * target[i];
+      s1 += v[i + 1] * target[i + 1];
+      s2 += v[i + 2] * target[i + 2];
+      s3 += v[i + 3] * target[i + 3];
+    }
+    for (; i < end; ++i) s0 += v[i] * target[i];
+    const Scalar w = tau * (target[p] + ((s0 + s1) + (s2 + s3)));
+    target[p] -= w;
+    for (int i = p + 1; i < end; ++i) target[i] -= w * v[i];
+  }
+  col[p] = beta;
+  for (int i = p + 1; i < end; ++i) col[i] = 0;
+  return true;
+}
+
+}  // namespace
+
+int householderStaircase(Scalar* a, int m, int n, int lda, int k, const int* row_end, int* pivot_of_column) {
+  int p = 0;
+  for (int j = 0; j < k; ++j) {
+    int end = row_end != nullptr ? row_end[j] : m;
+    if (end > m) end = m;
+    const bool pivoted = p < end && reflect(a, n, lda, j, p, end);
+    if (pivot_of_column != nullptr) pivot_of_column[j] = pivoted ? p : -1;
+    if (pivoted) ++p;
+  }
+  return p;
+}
+
 void householderTriangularize(Scalar* a, int m, int n, int lda, int k) {
   for (int j = 0; j < k; ++j) {
     Scalar* col = a + static_cast<long>(j) * lda;

@@ -191,10 +191,12 @@ Status SparseQr::factorize(const LinearSystem& system, const Ordering& ordering,
     //    stack cannot hold every row at once it is compressed (triangularized) as it fills.
     const std::uint32_t out_rows = (rows_total < n ? rows_total : n) - dv;
     const std::size_t reserved_out = blockBytes(1 + ns, dv, n) + blockBytes(ns, out_rows, n - dv);
-    const std::size_t row_bytes = sizeof(Scalar) * width;
+    // Per row: its scalars and its leading column; per column: the staircase and the pivot row.
+    const std::size_t row_bytes = sizeof(Scalar) * width + sizeof(int);
+    const std::size_t fixed_bytes = 2 * sizeof(int) * width + 2 * kBlockAlign;
     const std::uint32_t min_rows = (n + max_block_rows + dv < rows_total) ? n + max_block_rows + dv : rows_total;
     auto availableRows = [&]() -> std::size_t {
-      const std::size_t used = bottom_ + reserved_out + kBlockAlign;
+      const std::size_t used = bottom_ + reserved_out + fixed_bytes;
       return used >= workspace_bytes_ ? 0 : (workspace_bytes_ - used) / row_bytes;
     };
     if (availableRows() < rows_total) compact();
@@ -204,14 +206,20 @@ Status SparseQr::factorize(const LinearSystem& system, const Ordering& ordering,
       return Status::kOutOfMemory;
     }
     const std::uint32_t ld = cap < rows_total ? static_cast<std::uint32_t>(cap) : rows_total;
-    const std::size_t stack_bytes = row_bytes * ld;
+    const std::size_t stack_bytes = row_bytes * ld + fixed_bytes;
     const std::size_t stack_offset = (workspace_bytes_ - stack_bytes) & ~(kBlockAlign - 1);
     Scalar* M = reinterpret_cast<Scalar*>(workspace_ + stack_offset);
+    int* lead = reinterpret_cast<int*>(M + static_cast<std::size_t>(ld) * width);
+    int* row_end = lead + ld;
+    int* pivot_of_column = row_end + width;
     for (std::size_t i = 0; i < static_cast<std::size_t>(ld) * width; ++i) M[i] = 0;
     const std::size_t in_use = bottom_ + reserved_out + (workspace_bytes_ - stack_offset);
     if (in_use > high_water_) high_water_ = in_use;
 
-    // 3. Stack the rows.
+    // 3. Stack the rows. When they all fit they are stacked as a staircase (sorted by leading
+    //    column, a counting sort), so that each reflection spans only the rows nonzero in its
+    //    column: stacking an already triangular block then costs little to re-triangularize.
+    const bool staircase = ld == rows_total;
     std::uint32_t filled = 0;
     auto compress = [&]() {
       const std::uint32_t k = filled < n ? filled : n;
@@ -223,32 +231,75 @@ Status SparseQr::factorize(const LinearSystem& system, const Ordering& ordering,
       }
       if (filled > n) filled = n;
     };
-    if (damping != nullptr) {
-      const Scalar* dmp = damping + system.offset(v);
-      for (std::uint32_t j = 0; j < dv; ++j) M[j + static_cast<std::size_t>(j) * ld] = dmp[j];
-      filled = dv;
-    }
-    for (std::int32_t ref = head_[v]; ref != -1; ref = next_[ref]) {
-      const RowBlock block = rowBlock(ref);
-      if (filled + block.rows > ld) compress();
-      const std::uint32_t stride = block.cols + 1;
-      std::uint32_t fc = 0;
-      for (std::uint32_t k = 0; k < block.num_keys; ++k) {
-        const VarIndex u = block.keys[k];
+    // Visits every row to stack: the damping rows, then each block's rows.
+    auto forEachRow = [&](auto&& visit) {
+      if (damping != nullptr)
+        for (std::uint32_t j = 0; j < dv; ++j) visit(nullptr, j);
+      for (std::int32_t ref = head_[v]; ref != -1; ref = next_[ref]) {
+        const RowBlock block = rowBlock(ref);
+        for (std::uint32_t r = 0; r < block.rows; ++r) visit(&block, r);
+      }
+    };
+    auto leadingColumn = [&](const RowBlock* block, std::uint32_t r) -> int {
+      if (block == nullptr) return static_cast<int>(r);
+      int best = static_cast<int>(n);
+      const Scalar* row = block->data + static_cast<std::size_t>(r) * (block->cols + 1);
+      for (std::uint32_t k = 0, fc = 0; k < block->num_keys; ++k) {
+        const VarIndex u = block->keys[k];
         const std::uint32_t d = system.dim(u);
-        Scalar* dst = M + filled + static_cast<std::size_t>(column_[u]) * ld;
         for (std::uint32_t j = 0; j < d; ++j)
-          for (std::uint32_t r = 0; r < block.rows; ++r) dst[r + static_cast<std::size_t>(j) * ld] = block.data[r * stride + fc + j];
+          if (row[fc + j] != 0 && column_[u] + static_cast<int>(j) < best) best = column_[u] + static_cast<int>(j);
         fc += d;
       }
-      Scalar* rhs = M + filled + static_cast<std::size_t>(n) * ld;
-      for (std::uint32_t r = 0; r < block.rows; ++r) rhs[r] = block.data[r * stride + block.cols];
-      filled += block.rows;
-      if (ref >= first_contribution) contributions_[ref - first_contribution].alive = 0;
+      return best;
+    };
+    auto placeRow = [&](const RowBlock* block, std::uint32_t r, std::uint32_t dest) {
+      if (block == nullptr) {
+        M[dest + static_cast<std::size_t>(r) * ld] = damping[system.offset(v) + r];
+        return;
+      }
+      const Scalar* row = block->data + static_cast<std::size_t>(r) * (block->cols + 1);
+      for (std::uint32_t k = 0, fc = 0; k < block->num_keys; ++k) {
+        const VarIndex u = block->keys[k];
+        const std::uint32_t d = system.dim(u);
+        Scalar* dst = M + dest + static_cast<std::size_t>(column_[u]) * ld;
+        for (std::uint32_t j = 0; j < d; ++j) dst[static_cast<std::size_t>(j) * ld] = row[fc + j];
+        fc += d;
+      }
+      M[dest + static_cast<std::size_t>(n) * ld] = row[block->cols];
+    };
+    if (staircase) {
+      for (std::uint32_t c = 0; c < width; ++c) row_end[c] = 0;
+      std::uint32_t src = 0;
+      forEachRow([&](const RowBlock* block, std::uint32_t r) {
+        lead[src] = leadingColumn(block, r);
+        ++row_end[lead[src]];
+        ++src;
+      });
+      // Exclusive prefix sums are the first destination of each leading column; after placing,
+      // row_end[c] has become the number of rows with leading column <= c.
+      for (std::uint32_t c = 0, total = 0; c < width; ++c) {
+        const std::uint32_t count = static_cast<std::uint32_t>(row_end[c]);
+        row_end[c] = static_cast<int>(total);
+        total += count;
+      }
+      src = 0;
+      forEachRow([&](const RowBlock* block, std::uint32_t r) {
+        placeRow(block, r, static_cast<std::uint32_t>(row_end[lead[src++]]++));
+      });
+      filled = rows_total;
+    } else {
+      forEachRow([&](const RowBlock* block, std::uint32_t r) {
+        if (filled == ld) compress();
+        placeRow(block, r, filled++);
+      });
     }
+    for (std::int32_t ref = head_[v]; ref != -1; ref = next_[ref])
+      if (ref >= first_contribution) contributions_[ref - first_contribution].alive = 0;
 
-    // 4. Eliminate. With more rows than columns the whole block is triangularized, which leaves at
-    //    most n rows to pass on; otherwise only v's columns are, which is all that is needed.
+    // 4. Eliminate every variable column: the frontal ones give the conditional, the separator
+    //    ones leave a triangular factor of at most n - dv rows to pass on (the staircase keeps
+    //    that cheap when the rows were triangular already). Rows without a pivot are residual.
     Scalar column_norm[8];
     Scalar* norms = dv <= 8 ? column_norm : nullptr;
     if (norms != nullptr)
@@ -257,18 +308,15 @@ Status SparseQr::factorize(const LinearSystem& system, const Ordering& ordering,
         for (std::uint32_t i = 0; i < filled; ++i) s += M[i + static_cast<std::size_t>(j) * ld] * M[i + static_cast<std::size_t>(j) * ld];
         norms[j] = std::sqrt(s);
       }
-    std::uint32_t rows_after = filled;
-    if (filled > n) {
-      compress();
-      rows_after = n;
-    } else {
-      householderTriangularize(M, static_cast<int>(filled), static_cast<int>(width), static_cast<int>(ld),
-                               static_cast<int>(dv));
-    }
+    const std::uint32_t rows_after = static_cast<std::uint32_t>(
+        householderStaircase(M, static_cast<int>(filled), static_cast<int>(width), static_cast<int>(ld),
+                             static_cast<int>(n), staircase ? row_end : nullptr, pivot_of_column));
+    for (std::uint32_t i = rows_after; i < filled; ++i)
+      residual_ += M[i + static_cast<std::size_t>(n) * ld] * M[i + static_cast<std::size_t>(n) * ld];
     for (std::uint32_t j = 0; j < dv; ++j) {
       const Scalar diag = std::abs(M[j + static_cast<std::size_t>(j) * ld]);
       const Scalar scale = norms != nullptr ? norms[j] : Scalar(1);
-      if (!(diag > Scalar(1e3) * kEpsilon * scale) || !isFinite(diag)) {
+      if (pivot_of_column[j] != static_cast<int>(j) || !(diag > Scalar(1e3) * kEpsilon * scale) || !isFinite(diag)) {
         clearColumns();
         return Status::kSingular;
       }

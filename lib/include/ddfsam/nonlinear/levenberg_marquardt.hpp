@@ -27,7 +27,7 @@ struct LmParams {
   std::uint32_t max_iterations = 100;  ///< Linearizations at most.
   Scalar initial_lambda = Scalar(1e-5);
   Scalar max_lambda = Scalar(1e12);    ///< Past this the trust region has collapsed: kDiverged.
-  Scalar relative_cost_tolerance = Scalar(1e-10);  ///< Stop when an accepted step gains less (relative).
+  Scalar relative_cost_tolerance = Scalar(1e-6);   ///< Stop when an accepted step gains less (relative).
   Scalar absolute_cost_tolerance = Scalar(1e-14);  ///< Stop when the cost is below this.
   Scalar step_tolerance = Scalar(1e-10);           ///< Stop when the accepted step's norm is below this.
   Scalar min_gain_ratio = Scalar(1e-3);            ///< Accept a step when actual/predicted exceeds this.

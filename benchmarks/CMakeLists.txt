@@ -1,0 +1,4 @@
+# Benchmark programs: build in Release, run repeatedly, report medians (never timed unit tests).
+add_executable(bench_local_sam bench_local_sam.cpp)
+target_link_libraries(bench_local_sam PRIVATE ddfsam_sim_core)
+target_compile_options(bench_local_sam PRIVATE -Wall -Wextra)

@@ -1,0 +1,83 @@
+// Local SAM benchmark (issue: foundations). One robot, 200 poses on a 14 m circle (60 poses per
+// loop), ~40 landmarks in range, ~1,600 bearing-range measurements; optimize from dead reckoning
+// to convergence. Prints the median over repeats of the optimize() wall time, with iterations,
+// final cost and memory, and writes the same as JSON (--json FILE).
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "ddfsam/local/local_map.hpp"
+#include "ddfsam_sim/circle_scenario.hpp"
+#include "ddfsam_sim/load_local_map.hpp"
+
+int main(int argc, char** argv) {
+  int repeats = 31;
+  int poses = 200;
+  std::uint64_t seed = 1;
+  const char* json_path = nullptr;
+  for (int i = 1; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "--repeats") && i + 1 < argc) repeats = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--poses") && i + 1 < argc) poses = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--seed") && i + 1 < argc) seed = std::strtoull(argv[++i], nullptr, 10);
+    else if (!std::strcmp(argv[i], "--json") && i + 1 < argc) json_path = argv[++i];
+    else {
+      std::printf("usage: bench_local_sam [--repeats N] [--poses N] [--seed S] [--json FILE]\n");
+      return std::strcmp(argv[i], "--help") == 0 ? 0 : 2;
+    }
+  }
+  if (repeats < 1 || poses < 2) return 2;
+  ddfsam::sim::CircleScenarioParams params;
+  params.poses = poses;
+  params.seed = seed;
+  const auto scenario = ddfsam::sim::generateCircleScenario(params);
+  const ddfsam::Config config = ddfsam::sim::configFor(scenario);
+  std::vector<unsigned char> buffer(ddfsam::local::LocalMap::requiredBytes(config));
+
+  std::vector<double> times;
+  ddfsam::nonlinear::LmSummary summary;
+  std::size_t high_water = 0;
+  std::uint32_t landmarks = 0, measurements = 0;
+  for (int r = 0; r < repeats; ++r) {
+    ddfsam::local::LocalMap map;
+    if (map.init(config, buffer.data(), buffer.size()) != ddfsam::Status::kOk ||
+        ddfsam::sim::loadIntoLocalMap(scenario, map) != ddfsam::Status::kOk) {
+      std::fprintf(stderr, "setup failed\n");
+      return 1;
+    }
+    const auto start = std::chrono::steady_clock::now();
+    summary = map.optimize();
+    times.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
+    high_water = map.solverWorkspaceHighWater();
+    landmarks = map.numLandmarks();
+    measurements = map.numMeasurements();
+    if (summary.status != ddfsam::Status::kOk) {
+      std::fprintf(stderr, "optimize failed: %s\n", ddfsam::statusName(summary.status));
+      return 1;
+    }
+  }
+  std::vector<double> sorted = times;
+  std::sort(sorted.begin(), sorted.end());
+  const double median = sorted[sorted.size() / 2];
+  std::printf("local SAM: %d poses, %u landmarks, %u measurements, Scalar=%s\n", poses, landmarks, measurements,
+              sizeof(ddfsam::Scalar) == 8 ? "double" : "float");
+  std::printf("  optimize median %.3f ms (min %.3f, max %.3f, %d repeats)\n", median, sorted.front(), sorted.back(),
+              repeats);
+  std::printf("  iterations %u accepted / %u linear solves, cost %.9g -> %.9g\n", summary.iterations,
+              summary.linear_solves, double(summary.initial_cost), double(summary.final_cost));
+  std::printf("  memory: caller buffer %zu bytes, solver workspace high water %zu bytes\n", buffer.size(), high_water);
+  if (json_path != nullptr) {
+    FILE* f = std::fopen(json_path, "w");
+    if (f == nullptr) return 1;
+    std::fprintf(f,
+                 "{\"benchmark\": \"local_sam\", \"poses\": %d, \"landmarks\": %u, \"measurements\": %u, "
+                 "\"median_ms\": %.4f, \"min_ms\": %.4f, \"repeats\": %d, \"iterations\": %u, \"linear_solves\": %u, "
+                 "\"final_cost\": %.12g, \"buffer_bytes\": %zu, \"solver_high_water_bytes\": %zu}\n",
+                 poses, landmarks, measurements, median, sorted.front(), repeats, summary.iterations,
+                 summary.linear_solves, double(summary.final_cost), buffer.size(), high_water);
+    std::fclose(f);
+  }
+  return 0;
+}
