@@ -6,6 +6,27 @@ namespace ddfsam::linear {
 
 namespace {
 
+// Distinct columns never overlap, which the restrict qualifiers tell the compiler so that it
+// vectorizes without a run-time alias check on every (short) call.
+inline Scalar dot(const Scalar* __restrict x, const Scalar* __restrict y, int count) {
+  // Four partial sums: a single accumulator cannot be vectorized without reassociation. The
+  // order is fixed, so results stay deterministic.
+  Scalar s0 = 0, s1 = 0, s2 = 0, s3 = 0;
+  int i = 0;
+  for (; i + 4 <= count; i += 4) {
+    s0 += x[i] * y[i];
+    s1 += x[i + 1] * y[i + 1];
+    s2 += x[i + 2] * y[i + 2];
+    s3 += x[i + 3] * y[i + 3];
+  }
+  for (; i < count; ++i) s0 += x[i] * y[i];
+  return (s0 + s1) + (s2 + s3);
+}
+
+inline void axpy(Scalar alpha, const Scalar* __restrict x, Scalar* __restrict y, int count) {
+  for (int i = 0; i < count; ++i) y[i] += alpha * x[i];
+}
+
 // Reflects rows [p, end) so that column j becomes beta * e_p there; applies it to columns j+1..n-1.
 // Returns false if the column is already zero on those rows.
 bool reflect(Scalar* a, int n, int lda, int j, int p, int end) {
@@ -32,25 +53,12 @@ bool reflect(Scalar* a, int n, int lda, int j, int p, int end) {
   const Scalar tau = (beta - alpha) / beta;
   const Scalar inv_v0 = Scalar(1) / (alpha - beta);
   for (int i = p + 1; i < end; ++i) col[i] *= inv_v0;
-  // Apply H to the columns to the right.
-  const Scalar* v = col;
+  // Apply H to the columns to the right: target -= tau * (v^T target) * v.
   for (int c = j + 1; c < n; ++c) {
     Scalar* target = a + static_cast<long>(c) * lda;
-    // Four partial sums: a single-accumulator dot product cannot be vectorized without
-    // reassociation, and this loop is the solver's hot spot. The order is fixed, so results stay
-    // deterministic.
-    Scalar s0 = 0, s1 = 0, s2 = 0, s3 = 0;
-    int i = p + 1;
-    for (; i + 4 <= end; i += 4) {
-      s0 += v[i] * target[i];
-      s1 += v[i + 1] * target[i + 1];
-      s2 += v[i + 2] * target[i + 2];
-      s3 += v[i + 3] * target[i + 3];
-    }
-    for (; i < end; ++i) s0 += v[i] * target[i];
-    const Scalar w = tau * (target[p] + ((s0 + s1) + (s2 + s3)));
+    const Scalar w = tau * (target[p] + dot(col + p + 1, target + p + 1, end - p - 1));
     target[p] -= w;
-    for (int i = p + 1; i < end; ++i) target[i] -= w * v[i];
+    axpy(-w, col + p + 1, target + p + 1, end - p - 1);
   }
   col[p] = beta;
   for (int i = p + 1; i < end; ++i) col[i] = 0;

@@ -27,6 +27,10 @@ class Arena {
   /// never runs destructors.
   template <typename T>
   T* allocate(std::size_t count) {
+    if (count > static_cast<std::size_t>(-1) / sizeof(T)) {  // the byte count would wrap
+      failed_ = true;
+      return nullptr;
+    }
     void* raw = allocateBytes(sizeof(T) * count, alignof(T));
     if (raw == nullptr) return nullptr;
     T* items = static_cast<T*>(raw);
