@@ -2,29 +2,24 @@
 
 #include <cmath>
 
+#include <Eigen/Core>
+
 namespace ddfsam::linear {
 
 namespace {
 
-// Distinct columns never overlap, which the restrict qualifiers tell the compiler so that it
-// vectorizes without a run-time alias check on every (short) call.
-inline Scalar dot(const Scalar* __restrict x, const Scalar* __restrict y, int count) {
-  // Four partial sums: a single accumulator cannot be vectorized without reassociation. The
-  // order is fixed, so results stay deterministic.
-  Scalar s0 = 0, s1 = 0, s2 = 0, s3 = 0;
-  int i = 0;
-  for (; i + 4 <= count; i += 4) {
-    s0 += x[i] * y[i];
-    s1 += x[i + 1] * y[i + 1];
-    s2 += x[i + 2] * y[i + 2];
-    s3 += x[i + 3] * y[i + 3];
-  }
-  for (; i < count; ++i) s0 += x[i] * y[i];
-  return (s0 + s1) + (s2 + s3);
+// Dot products and axpys on Eigen::Map views: Eigen vectorizes the reduction with its packet
+// math (a plain loop needs reassociation to), and neither operation has a heap path. Dynamic-size
+// products (GEMV) are avoided on purpose: they keep a malloc fallback.
+using VectorMap = Eigen::Map<Eigen::Matrix<Scalar, Eigen::Dynamic, 1>>;
+using ConstVectorMap = Eigen::Map<const Eigen::Matrix<Scalar, Eigen::Dynamic, 1>>;
+
+inline Scalar dot(const Scalar* x, const Scalar* y, int count) {
+  return ConstVectorMap(x, count).dot(ConstVectorMap(y, count));
 }
 
-inline void axpy(Scalar alpha, const Scalar* __restrict x, Scalar* __restrict y, int count) {
-  for (int i = 0; i < count; ++i) y[i] += alpha * x[i];
+inline void axpy(Scalar alpha, const Scalar* x, Scalar* y, int count) {
+  VectorMap(y, count) += alpha * ConstVectorMap(x, count);
 }
 
 // Reflects rows [p, end) so that column j becomes beta * e_p there; applies it to columns j+1..n-1.
