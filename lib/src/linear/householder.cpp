@@ -2,113 +2,76 @@
 
 #include <cmath>
 
-#include <Eigen/Core>
-
 namespace ddfsam::linear {
 
 namespace {
 
-// Dot products and axpys on Eigen::Map views: Eigen vectorizes the reduction with its packet
-// math (a plain loop needs reassociation to), and neither operation has a heap path. Dynamic-size
-// products (GEMV) are avoided on purpose: they keep a malloc fallback.
-using VectorMap = Eigen::Map<Eigen::Matrix<Scalar, Eigen::Dynamic, 1>>;
-using ConstVectorMap = Eigen::Map<const Eigen::Matrix<Scalar, Eigen::Dynamic, 1>>;
-
-inline Scalar dot(const Scalar* x, const Scalar* y, int count) {
-  return ConstVectorMap(x, count).dot(ConstVectorMap(y, count));
+// y += alpha * x over `count` contiguous scalars; distinct rows never overlap.
+// Unrolled: the rows are short (tens of scalars), so loop overhead would otherwise rival the
+// arithmetic.
+inline void axpy(Scalar alpha, const Scalar* __restrict x, Scalar* __restrict y, int count) {
+#pragma GCC unroll 4
+  for (int i = 0; i < count; ++i) y[i] += alpha * x[i];
 }
 
-inline void axpy(Scalar alpha, const Scalar* x, Scalar* y, int count) {
-  VectorMap(y, count) += alpha * ConstVectorMap(x, count);
-}
-
-// Reflects rows [p, end) so that column j becomes beta * e_p there; applies it to columns j+1..n-1.
-// Returns false if the column is already zero on those rows.
-bool reflect(Scalar* a, int n, int lda, int j, int p, int end) {
-  Scalar* col = a + static_cast<long>(j) * lda;
+// Reflects rows [p, end) so that column j becomes beta * e_p there and applies the reflection to
+// columns j+1..n-1. Returns false if the column is already zero on those rows.
+bool reflect(Scalar* a, int n, int stride, int j, int p, int end, Scalar* w) {
+  auto at = [&](int i, int c) -> Scalar& { return a[static_cast<long>(i) * stride + c]; };
   // Scale by the largest entry so that the sum of squares cannot overflow or underflow, which
   // matters in float builds.
   Scalar scale = 0;
   for (int i = p; i < end; ++i) {
-    const Scalar v = std::abs(col[i]);
+    const Scalar v = std::abs(at(i, j));
     if (v > scale) scale = v;
   }
   if (scale == 0) return false;
+  if (end - p == 1) return true;  // a single row is already triangular
   const Scalar inv_scale = Scalar(1) / scale;
   Scalar sum = 0;
   for (int i = p; i < end; ++i) {
-    const Scalar v = col[i] * inv_scale;
+    const Scalar v = at(i, j) * inv_scale;
     sum += v * v;
   }
   const Scalar norm = scale * std::sqrt(sum);
-  const Scalar alpha = col[p];
+  const Scalar alpha = at(p, j);
   const Scalar beta = alpha >= 0 ? -norm : norm;  // opposite sign of alpha: no cancellation
-  if (end - p == 1) return true;  // a single row is already triangular
-  // H = I - tau v v^T with v(p) = 1, v(i) = col[i] / (alpha - beta); H x = beta e_p.
+  // H = I - tau v v^T with v_p = 1, v_i = a(i, j) / (alpha - beta); H x = beta e_p.
   const Scalar tau = (beta - alpha) / beta;
   const Scalar inv_v0 = Scalar(1) / (alpha - beta);
-  for (int i = p + 1; i < end; ++i) col[i] *= inv_v0;
-  // Apply H to the columns to the right: target -= tau * (v^T target) * v.
-  for (int c = j + 1; c < n; ++c) {
-    Scalar* target = a + static_cast<long>(c) * lda;
-    const Scalar w = tau * (target[p] + dot(col + p + 1, target + p + 1, end - p - 1));
-    target[p] -= w;
-    axpy(-w, col + p + 1, target + p + 1, end - p - 1);
+  const int first = j + 1;
+  const int count = n - first;
+  // w = tau * v^T A(p:end, first:n), accumulated row by row.
+  Scalar* row_p = &at(p, first);
+  for (int c = 0; c < count; ++c) w[c] = row_p[c];
+  for (int i = p + 1; i < end; ++i) {
+    at(i, j) *= inv_v0;
+    axpy(at(i, j), &at(i, first), w, count);
   }
-  col[p] = beta;
-  for (int i = p + 1; i < end; ++i) col[i] = 0;
+  for (int c = 0; c < count; ++c) w[c] *= tau;
+  // A -= v w^T.
+  for (int c = 0; c < count; ++c) row_p[c] -= w[c];
+  for (int i = p + 1; i < end; ++i) {
+    axpy(-at(i, j), w, &at(i, first), count);
+    at(i, j) = 0;
+  }
+  at(p, j) = beta;
   return true;
 }
 
 }  // namespace
 
-int householderStaircase(Scalar* a, int m, int n, int lda, int k, const int* row_end, int* pivot_of_column) {
+int householderTriangularize(Scalar* a, int m, int n, int stride, int k, const int* row_end,
+                             int* pivot_of_column, Scalar* work) {
   int p = 0;
   for (int j = 0; j < k; ++j) {
     int end = row_end != nullptr ? row_end[j] : m;
     if (end > m) end = m;
-    const bool pivoted = p < end && reflect(a, n, lda, j, p, end);
+    const bool pivoted = p < end && reflect(a, n, stride, j, p, end, work);
     if (pivot_of_column != nullptr) pivot_of_column[j] = pivoted ? p : -1;
     if (pivoted) ++p;
   }
   return p;
-}
-
-void householderTriangularize(Scalar* a, int m, int n, int lda, int k) {
-  for (int j = 0; j < k; ++j) {
-    Scalar* col = a + static_cast<long>(j) * lda;
-    // Scale by the largest entry so that the sum of squares cannot overflow or underflow, which
-    // matters in float builds.
-    Scalar scale = 0;
-    for (int i = j; i < m; ++i) {
-      const Scalar v = std::abs(col[i]);
-      if (v > scale) scale = v;
-    }
-    if (scale == 0) continue;  // nothing to annihilate; R(j,j) = 0 is left for the caller to see
-    const Scalar inv_scale = Scalar(1) / scale;
-    Scalar sum = 0;
-    for (int i = j; i < m; ++i) {
-      const Scalar v = col[i] * inv_scale;
-      sum += v * v;
-    }
-    const Scalar norm = scale * std::sqrt(sum);
-    const Scalar alpha = col[j];
-    const Scalar beta = alpha >= 0 ? -norm : norm;  // opposite sign of alpha: no cancellation
-    // H = I - tau v v^T with v(j) = 1, v(i) = col[i] / (alpha - beta); H x = beta e_j.
-    const Scalar tau = (beta - alpha) / beta;
-    const Scalar inv_v0 = Scalar(1) / (alpha - beta);
-    for (int i = j + 1; i < m; ++i) col[i] *= inv_v0;
-    for (int c = j + 1; c < n; ++c) {
-      Scalar* target = a + static_cast<long>(c) * lda;
-      Scalar w = target[j];
-      for (int i = j + 1; i < m; ++i) w += col[i] * target[i];
-      w *= tau;
-      target[j] -= w;
-      for (int i = j + 1; i < m; ++i) target[i] -= w * col[i];
-    }
-    col[j] = beta;
-    for (int i = j + 1; i < m; ++i) col[i] = 0;
-  }
 }
 
 }  // namespace ddfsam::linear

@@ -191,9 +191,10 @@ Status SparseQr::factorize(const LinearSystem& system, const Ordering& ordering,
     //    stack cannot hold every row at once it is compressed (triangularized) as it fills.
     const std::uint32_t out_rows = (rows_total < n ? rows_total : n) - dv;
     const std::size_t reserved_out = blockBytes(1 + ns, dv, n) + blockBytes(ns, out_rows, n - dv);
-    // Per row: its scalars and its leading column; per column: the staircase and the pivot row.
+    // Per row: its scalars and its leading column; per column: the staircase, the pivot row and
+    // the kernel's work vector.
     const std::size_t row_bytes = sizeof(Scalar) * width + sizeof(int);
-    const std::size_t fixed_bytes = 2 * sizeof(int) * width + 2 * kBlockAlign;
+    const std::size_t fixed_bytes = (2 * sizeof(int) + sizeof(Scalar)) * width + 3 * kBlockAlign;
     const std::uint32_t min_rows = (n + max_block_rows + dv < rows_total) ? n + max_block_rows + dv : rows_total;
     auto availableRows = [&]() -> std::size_t {
       const std::size_t used = bottom_ + reserved_out + fixed_bytes;
@@ -205,31 +206,35 @@ Status SparseQr::factorize(const LinearSystem& system, const Ordering& ordering,
       clearColumns();
       return Status::kOutOfMemory;
     }
-    const std::uint32_t ld = cap < rows_total ? static_cast<std::uint32_t>(cap) : rows_total;
-    const std::size_t stack_bytes = row_bytes * ld + fixed_bytes;
+    const std::uint32_t stack_rows = cap < rows_total ? static_cast<std::uint32_t>(cap) : rows_total;
+    const std::size_t stack_bytes = row_bytes * stack_rows + fixed_bytes;
     const std::size_t stack_offset = (workspace_bytes_ - stack_bytes) & ~(kBlockAlign - 1);
+    // M is row-major, `width` scalars per row: rows come in and conditionals go out contiguously.
     Scalar* M = reinterpret_cast<Scalar*>(workspace_ + stack_offset);
-    int* lead = reinterpret_cast<int*>(M + static_cast<std::size_t>(ld) * width);
-    int* row_end = lead + ld;
+    Scalar* work = M + static_cast<std::size_t>(stack_rows) * width;
+    int* lead = reinterpret_cast<int*>(work + width);
+    int* row_end = lead + stack_rows;
     int* pivot_of_column = row_end + width;
-    for (std::size_t i = 0; i < static_cast<std::size_t>(ld) * width; ++i) M[i] = 0;
+    for (std::size_t i = 0; i < static_cast<std::size_t>(stack_rows) * width; ++i) M[i] = 0;
     const std::size_t in_use = bottom_ + reserved_out + (workspace_bytes_ - stack_offset);
     if (in_use > high_water_) high_water_ = in_use;
 
     // 3. Stack the rows. When they all fit they are stacked as a staircase (sorted by leading
     //    column, a counting sort), so that each reflection spans only the rows nonzero in its
     //    column: stacking an already triangular block then costs little to re-triangularize.
-    const bool staircase = ld == rows_total;
+    const bool staircase = stack_rows == rows_total;
     std::uint32_t filled = 0;
+    auto rhsOf = [&](std::uint32_t row) -> Scalar& { return M[static_cast<std::size_t>(row) * width + n]; };
     auto compress = [&]() {
-      const std::uint32_t k = filled < n ? filled : n;
-      householderTriangularize(M, static_cast<int>(filled), static_cast<int>(width), static_cast<int>(ld),
-                               static_cast<int>(k));
-      for (std::uint32_t i = n; i < filled; ++i) {
-        residual_ += M[i + static_cast<std::size_t>(n) * ld] * M[i + static_cast<std::size_t>(n) * ld];
-        M[i + static_cast<std::size_t>(n) * ld] = 0;
+      // Rows without a pivot are zero but for the right-hand side: their squares are residual.
+      const std::uint32_t pivots = static_cast<std::uint32_t>(householderTriangularize(
+          M, static_cast<int>(filled), static_cast<int>(width), static_cast<int>(width), static_cast<int>(n), nullptr,
+          nullptr, work));
+      for (std::uint32_t i = pivots; i < filled; ++i) {
+        residual_ += rhsOf(i) * rhsOf(i);
+        rhsOf(i) = 0;
       }
-      if (filled > n) filled = n;
+      filled = pivots;
     };
     // Visits every row to stack: the damping rows, then each block's rows.
     auto forEachRow = [&](auto&& visit) {
@@ -254,19 +259,19 @@ Status SparseQr::factorize(const LinearSystem& system, const Ordering& ordering,
       return best;
     };
     auto placeRow = [&](const RowBlock* block, std::uint32_t r, std::uint32_t dest) {
+      Scalar* dst = M + static_cast<std::size_t>(dest) * width;
       if (block == nullptr) {
-        M[dest + static_cast<std::size_t>(r) * ld] = damping[system.offset(v) + r];
+        dst[r] = damping[system.offset(v) + r];
         return;
       }
       const Scalar* row = block->data + static_cast<std::size_t>(r) * (block->cols + 1);
       for (std::uint32_t k = 0, fc = 0; k < block->num_keys; ++k) {
         const VarIndex u = block->keys[k];
         const std::uint32_t d = system.dim(u);
-        Scalar* dst = M + dest + static_cast<std::size_t>(column_[u]) * ld;
-        for (std::uint32_t j = 0; j < d; ++j) dst[static_cast<std::size_t>(j) * ld] = row[fc + j];
+        for (std::uint32_t j = 0; j < d; ++j) dst[column_[u] + static_cast<int>(j)] = row[fc + j];
         fc += d;
       }
-      M[dest + static_cast<std::size_t>(n) * ld] = row[block->cols];
+      dst[n] = row[block->cols];
     };
     if (staircase) {
       for (std::uint32_t c = 0; c < width; ++c) row_end[c] = 0;
@@ -290,7 +295,7 @@ Status SparseQr::factorize(const LinearSystem& system, const Ordering& ordering,
       filled = rows_total;
     } else {
       forEachRow([&](const RowBlock* block, std::uint32_t r) {
-        if (filled == ld) compress();
+        if (filled == stack_rows) compress();
         placeRow(block, r, filled++);
       });
     }
@@ -305,16 +310,15 @@ Status SparseQr::factorize(const LinearSystem& system, const Ordering& ordering,
     if (norms != nullptr)
       for (std::uint32_t j = 0; j < dv; ++j) {
         Scalar s = 0;
-        for (std::uint32_t i = 0; i < filled; ++i) s += M[i + static_cast<std::size_t>(j) * ld] * M[i + static_cast<std::size_t>(j) * ld];
+        for (std::uint32_t i = 0; i < filled; ++i) s += M[static_cast<std::size_t>(i) * width + j] * M[static_cast<std::size_t>(i) * width + j];
         norms[j] = std::sqrt(s);
       }
-    const std::uint32_t rows_after = static_cast<std::uint32_t>(
-        householderStaircase(M, static_cast<int>(filled), static_cast<int>(width), static_cast<int>(ld),
-                             static_cast<int>(n), staircase ? row_end : nullptr, pivot_of_column));
-    for (std::uint32_t i = rows_after; i < filled; ++i)
-      residual_ += M[i + static_cast<std::size_t>(n) * ld] * M[i + static_cast<std::size_t>(n) * ld];
+    const std::uint32_t rows_after = static_cast<std::uint32_t>(householderTriangularize(
+        M, static_cast<int>(filled), static_cast<int>(width), static_cast<int>(width), static_cast<int>(n),
+        staircase ? row_end : nullptr, pivot_of_column, work));
+    for (std::uint32_t i = rows_after; i < filled; ++i) residual_ += rhsOf(i) * rhsOf(i);
     for (std::uint32_t j = 0; j < dv; ++j) {
-      const Scalar diag = std::abs(M[j + static_cast<std::size_t>(j) * ld]);
+      const Scalar diag = std::abs(M[static_cast<std::size_t>(j) * width + j]);
       const Scalar scale = norms != nullptr ? norms[j] : Scalar(1);
       if (pivot_of_column[j] != static_cast<int>(j) || !(diag > Scalar(1e3) * kEpsilon * scale) || !isFinite(diag)) {
         clearColumns();
@@ -335,15 +339,13 @@ Status SparseQr::factorize(const LinearSystem& system, const Ordering& ordering,
       keys[0] = v;
       for (std::uint32_t i = 0; i < ns; ++i) keys[1 + i] = separator_[i];
       Scalar* data = blockData(cond);
-      for (std::uint32_t r = 0; r < dv; ++r)
-        for (std::uint32_t c = 0; c < width; ++c) data[r * width + c] = M[r + static_cast<std::size_t>(c) * ld];
+      std::memcpy(data, M, sizeof(Scalar) * dv * width);
     }
 
     // 6. The rows below become a factor on the separator, or residual if there is none.
     if (rows_after > dv) {
       if (ns == 0) {
-        for (std::uint32_t i = dv; i < rows_after; ++i)
-          residual_ += M[i + static_cast<std::size_t>(n) * ld] * M[i + static_cast<std::size_t>(n) * ld];
+        for (std::uint32_t i = dv; i < rows_after; ++i) residual_ += rhsOf(i) * rhsOf(i);
       } else {
         const std::uint32_t c_idx = num_contributions_++;
         Block& contrib = contributions_[c_idx];
@@ -358,7 +360,8 @@ Status SparseQr::factorize(const LinearSystem& system, const Ordering& ordering,
         Scalar* data = blockData(contrib);
         const std::uint32_t cw = n - dv + 1;
         for (std::uint32_t r = 0; r < contrib.rows; ++r)
-          for (std::uint32_t c = 0; c < cw; ++c) data[r * cw + c] = M[(dv + r) + static_cast<std::size_t>(dv + c) * ld];
+          std::memcpy(data + static_cast<std::size_t>(r) * cw, M + static_cast<std::size_t>(dv + r) * width + dv,
+                      sizeof(Scalar) * cw);
         const VarIndex owner = separator_[0];
         const std::int32_t ref = first_contribution + static_cast<std::int32_t>(c_idx);
         next_[ref] = head_[owner];

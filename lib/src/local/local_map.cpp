@@ -1,5 +1,7 @@
 #include "ddfsam/local/local_map.hpp"
 
+#include <cmath>
+
 #include "ddfsam/factors/noise.hpp"
 
 namespace ddfsam::local {
@@ -185,6 +187,11 @@ Status LocalMap::linearize(linear::LinearSystem& system) const {
     Mat23 Jp;
     Mat2 Jl;
     DDF_TRY(meas.factor.evaluate(poses_[meas.pose], landmarks_[meas.landmark], &r, &Jp, &Jl));
+    // Iteratively reweighted least squares: rows scaled by sqrt(w) at this linearization point.
+    const Scalar sqrt_w = std::sqrt(robust_.weight(r.squaredNorm()));
+    r *= sqrt_w;
+    Jp *= sqrt_w;
+    Jl *= sqrt_w;
     const linear::VarIndex keys[2] = {pose_variable_[meas.pose], landmark_variable_[meas.landmark]};
     DDF_TRY(system.addFactor(Span<const linear::VarIndex>(keys, 2), 2, &f));
     for (std::uint32_t i = 0; i < 2; ++i) {
@@ -199,15 +206,16 @@ Status LocalMap::linearize(linear::LinearSystem& system) const {
 Scalar LocalMap::costAt(const Pose2* poses, const Point2* landmarks) const {
   Scalar total = anchor_.evaluate(poses[0]).squaredNorm();
   for (PoseIndex p = 1; p < num_poses_; ++p) total += odometry_[p - 1].evaluate(poses[p - 1], poses[p]).squaredNorm();
+  Scalar robust_total = 0;
   for (std::uint32_t m = 0; m < num_measurements_; ++m) {
     Vec2 r;
     const Measurement& meas = measurements_[m];
     if (meas.factor.evaluate(poses[meas.pose], landmarks[meas.landmark], &r) != Status::kOk) {
       return Scalar(NAN);  // a step that puts a landmark on a pose is rejected
     }
-    total += r.squaredNorm();
+    robust_total += robust_.cost(r.squaredNorm());
   }
-  return Scalar(0.5) * total;
+  return Scalar(0.5) * total + robust_total;
 }
 
 Scalar LocalMap::cost() const { return initialized_ ? costAt(poses_, landmarks_) : Scalar(0); }

@@ -17,4 +17,13 @@ void jacobianColumnSquares(const linear::LinearSystem& system, Scalar* out) {
   }
 }
 
+Scalar rhsSquaredNorm(const linear::LinearSystem& system) {
+  Scalar total = 0;
+  for (std::uint32_t f = 0; f < system.numFactors(); ++f) {
+    const linear::FactorView view = system.factor(f);
+    for (std::uint32_t r = 0; r < view.rows; ++r) total += view.rhs(r) * view.rhs(r);
+  }
+  return total;
+}
+
 }  // namespace ddfsam::nonlinear

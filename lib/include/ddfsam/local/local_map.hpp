@@ -15,6 +15,7 @@
 #include "ddfsam/core/status.hpp"
 #include "ddfsam/factors/bearing_range.hpp"
 #include "ddfsam/factors/pose_factors.hpp"
+#include "ddfsam/factors/robust.hpp"
 #include "ddfsam/geometry/pose2.hpp"
 #include "ddfsam/linear/linear_system.hpp"
 #include "ddfsam/linear/ordering.hpp"
@@ -56,6 +57,11 @@ class LocalMap {
   Status setPoseEstimate(PoseIndex index, const geometry::Pose2& pose);
   Status setLandmarkEstimate(LandmarkId id, const geometry::Point2& point);
 
+  /// The robust kernel applied to every bearing-range measurement (default: none). Odometry and
+  /// the anchor stay Gaussian.
+  void setRobustKernel(const factors::RobustKernel& kernel) { robust_ = kernel; }
+  const factors::RobustKernel& robustKernel() const { return robust_; }
+
   /// Optimizes all poses and landmarks from the current estimate.
   nonlinear::LmSummary optimize(const nonlinear::LmParams& params = {});
 
@@ -93,6 +99,7 @@ class LocalMap {
   geometry::Point2* candidate_landmarks_ = nullptr;
   LandmarkId* landmark_ids_ = nullptr;
   factors::PriorPose2 anchor_;
+  factors::RobustKernel robust_;
   factors::BetweenPose2* odometry_ = nullptr;  // odometry_[i] links pose i to pose i + 1
   Measurement* measurements_ = nullptr;
   // Variable v of the linear system: poses and landmarks in order of creation.

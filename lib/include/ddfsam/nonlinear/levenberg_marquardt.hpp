@@ -1,7 +1,7 @@
 // Levenberg-Marquardt trust region over any nonlinear least-squares problem that can linearize
 // itself into a LinearSystem. Damping enters as extra rows of the QR (never as normal equations),
 // steps are accepted by the gain ratio (actual / predicted decrease), lambda follows Nielsen's
-// update. Cost is 1/2 the sum of squared whitened residuals.
+// update. Cost is 1/2 the sum of squared whitened residuals, or of robust kernel costs.
 //
 // A Problem provides:
 //   Status linearize(linear::LinearSystem& system);  // whitened A, b = -residual, at the estimate
@@ -81,6 +81,8 @@ class LmWorkspace {
 
 /// Column sums of squares of A: the diagonal of A^T A, without forming it.
 void jacobianColumnSquares(const linear::LinearSystem& system, Scalar* out);
+/// ||b||^2 over all factors: twice the linear model's cost at a zero step.
+Scalar rhsSquaredNorm(const linear::LinearSystem& system);
 
 template <typename Problem>
 LmSummary optimizeLm(Problem& problem, const LmParams& params, linear::LinearSystem& system,
@@ -94,6 +96,10 @@ LmSummary optimizeLm(Problem& problem, const LmParams& params, linear::LinearSys
   }
   Scalar lambda = params.initial_lambda;
   Scalar nu = 2;
+  // The model's cost at a zero step. It equals `cost` for plain least squares; with robust
+  // kernels the linear system is reweighted and the two differ, and the gain ratio must compare
+  // the model with itself.
+  Scalar model_cost_at_zero = cost;
   bool relinearize = true;
   const std::uint32_t max_linearizations = params.max_iterations;
   std::uint32_t linearizations = 0;
@@ -120,6 +126,7 @@ LmSummary optimizeLm(Problem& problem, const LmParams& params, linear::LinearSys
         break;
       }
       jacobianColumnSquares(system, ws.diagonal);
+      model_cost_at_zero = Scalar(0.5) * rhsSquaredNorm(system);
       relinearize = false;
     }
     const std::uint32_t n = system.totalDim();
@@ -142,7 +149,7 @@ LmSummary optimizeLm(Problem& problem, const LmParams& params, linear::LinearSys
     }
     // Predicted decrease of the undamped model: 1/2 (||b||^2 - ||A delta - b||^2).
     const Scalar model_cost = Scalar(0.5) * system.residualSquaredNorm(ws.delta);
-    const Scalar predicted = cost - model_cost;
+    const Scalar predicted = model_cost_at_zero - model_cost;
     Scalar candidate_cost = 0;
     st = problem.evaluateCandidate(ws.delta, &candidate_cost);
     const bool valid = st == Status::kOk && candidate_cost == candidate_cost;
