@@ -1,8 +1,7 @@
 #include "ddfsam/local/local_map.hpp"
 
-#include <cmath>
-
 #include "ddfsam/factors/noise.hpp"
+#include "ddfsam/nonlinear/factor_linearization.hpp"
 
 namespace ddfsam::local {
 
@@ -156,66 +155,28 @@ Status LocalMap::addBearingRange(PoseIndex pose, LandmarkId id, Scalar bearing, 
 
 Status LocalMap::linearize(linear::LinearSystem& system) const {
   system.clearFactors();
-  linear::FactorView f;
-  {
-    const linear::VarIndex keys[1] = {pose_variable_[0]};
-    DDF_TRY(system.addFactor(Span<const linear::VarIndex>(keys, 1), 3, &f));
-    Mat3 J;
-    const Vec3 r = anchor_.evaluate(poses_[0], &J);
-    for (std::uint32_t i = 0; i < 3; ++i) {
-      for (std::uint32_t j = 0; j < 3; ++j) f.at(i, j) = J(i, j);
-      f.rhs(i) = -r(i);
-    }
-  }
-  for (PoseIndex p = 1; p < num_poses_; ++p) {
-    const linear::VarIndex keys[2] = {pose_variable_[p - 1], pose_variable_[p]};
-    DDF_TRY(system.addFactor(Span<const linear::VarIndex>(keys, 2), 3, &f));
-    Mat3 Ji;
-    Mat3 Jj;
-    const Vec3 r = odometry_[p - 1].evaluate(poses_[p - 1], poses_[p], &Ji, &Jj);
-    for (std::uint32_t i = 0; i < 3; ++i) {
-      for (std::uint32_t j = 0; j < 3; ++j) {
-        f.at(i, j) = Ji(i, j);
-        f.at(i, 3 + j) = Jj(i, j);
-      }
-      f.rhs(i) = -r(i);
-    }
-  }
+  DDF_TRY(nonlinear::addPriorPose2(system, pose_variable_[0], anchor_, poses_[0]));
+  for (PoseIndex p = 1; p < num_poses_; ++p)
+    DDF_TRY(nonlinear::addBetweenPose2(system, pose_variable_[p - 1], pose_variable_[p], odometry_[p - 1],
+                                       poses_[p - 1], poses_[p]));
   for (std::uint32_t m = 0; m < num_measurements_; ++m) {
     const Measurement& meas = measurements_[m];
-    Vec2 r;
-    Mat23 Jp;
-    Mat2 Jl;
-    DDF_TRY(meas.factor.evaluate(poses_[meas.pose], landmarks_[meas.landmark], &r, &Jp, &Jl));
-    // Iteratively reweighted least squares: rows scaled by sqrt(w) at this linearization point.
-    const Scalar sqrt_w = std::sqrt(robust_.weight(r.squaredNorm()));
-    r *= sqrt_w;
-    Jp *= sqrt_w;
-    Jl *= sqrt_w;
-    const linear::VarIndex keys[2] = {pose_variable_[meas.pose], landmark_variable_[meas.landmark]};
-    DDF_TRY(system.addFactor(Span<const linear::VarIndex>(keys, 2), 2, &f));
-    for (std::uint32_t i = 0; i < 2; ++i) {
-      for (std::uint32_t j = 0; j < 3; ++j) f.at(i, j) = Jp(i, j);
-      for (std::uint32_t j = 0; j < 2; ++j) f.at(i, 3 + j) = Jl(i, j);
-      f.rhs(i) = -r(i);
-    }
+    DDF_TRY(nonlinear::addBearingRange(system, pose_variable_[meas.pose], landmark_variable_[meas.landmark],
+                                       meas.factor, robust_, poses_[meas.pose], landmarks_[meas.landmark]));
   }
   return Status::kOk;
 }
 
 Scalar LocalMap::costAt(const Pose2* poses, const Point2* landmarks) const {
-  Scalar total = anchor_.evaluate(poses[0]).squaredNorm();
-  for (PoseIndex p = 1; p < num_poses_; ++p) total += odometry_[p - 1].evaluate(poses[p - 1], poses[p]).squaredNorm();
-  Scalar robust_total = 0;
+  Scalar total = Scalar(0.5) * anchor_.evaluate(poses[0]).squaredNorm();
+  for (PoseIndex p = 1; p < num_poses_; ++p)
+    total += Scalar(0.5) * odometry_[p - 1].evaluate(poses[p - 1], poses[p]).squaredNorm();
   for (std::uint32_t m = 0; m < num_measurements_; ++m) {
-    Vec2 r;
     const Measurement& meas = measurements_[m];
-    if (meas.factor.evaluate(poses[meas.pose], landmarks[meas.landmark], &r) != Status::kOk) {
-      return Scalar(NAN);  // a step that puts a landmark on a pose is rejected
-    }
-    robust_total += robust_.cost(r.squaredNorm());
+    // NaN for a landmark on a pose: the optimizer rejects such a step.
+    total += nonlinear::bearingRangeCost(meas.factor, robust_, poses[meas.pose], landmarks[meas.landmark]);
   }
-  return Scalar(0.5) * total + robust_total;
+  return total;
 }
 
 Scalar LocalMap::cost() const { return initialized_ ? costAt(poses_, landmarks_) : Scalar(0); }

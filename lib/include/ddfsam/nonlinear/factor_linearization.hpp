@@ -1,0 +1,31 @@
+// Writes one factor's linearization (whitened Jacobian blocks and b = -residual) into a
+// LinearSystem, and evaluates its cost. Shared by every problem built from the same factors
+// (the local map, the host's naive multi-robot solve), so there is one copy of this arithmetic.
+#pragma once
+
+#include "ddfsam/core/status.hpp"
+#include "ddfsam/factors/bearing_range.hpp"
+#include "ddfsam/factors/pose_factors.hpp"
+#include "ddfsam/factors/robust.hpp"
+#include "ddfsam/geometry/pose2.hpp"
+#include "ddfsam/linear/linear_system.hpp"
+
+namespace ddfsam::nonlinear {
+
+Status addPriorPose2(linear::LinearSystem& system, linear::VarIndex pose_var, const factors::PriorPose2& factor,
+                     const geometry::Pose2& pose);
+
+Status addBetweenPose2(linear::LinearSystem& system, linear::VarIndex from_var, linear::VarIndex to_var,
+                       const factors::BetweenPose2& factor, const geometry::Pose2& from, const geometry::Pose2& to);
+
+/// Rows scaled by sqrt(w) of the robust kernel at this residual (iteratively reweighted).
+Status addBearingRange(linear::LinearSystem& system, linear::VarIndex pose_var, linear::VarIndex landmark_var,
+                       const factors::BearingRange& factor, const factors::RobustKernel& robust,
+                       const geometry::Pose2& pose, const geometry::Point2& landmark);
+
+/// The factor's contribution to the cost (1/2 ||r||^2, or rho(||r||) with a robust kernel);
+/// NaN if the geometry is degenerate (the optimizer then rejects the step).
+Scalar bearingRangeCost(const factors::BearingRange& factor, const factors::RobustKernel& robust,
+                        const geometry::Pose2& pose, const geometry::Point2& landmark);
+
+}  // namespace ddfsam::nonlinear
