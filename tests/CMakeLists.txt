@@ -4,6 +4,8 @@ if(NOT DDFSAM_CATCH2_INCLUDE_DIR)
 endif()
 
 file(GLOB_RECURSE DDFSAM_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*/*.cpp)
+# libFuzzer targets (tests/fuzz/) have their own main: built by tests/fuzz/run_fuzzers.sh only.
+list(FILTER DDFSAM_TEST_SOURCES EXCLUDE REGEX "/fuzz/")
 add_executable(ddfsam_tests test_main.cpp ${DDFSAM_TEST_SOURCES})
 target_include_directories(ddfsam_tests SYSTEM PRIVATE ${DDFSAM_CATCH2_INCLUDE_DIR})
 target_include_directories(ddfsam_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

@@ -13,6 +13,11 @@ void* Arena::allocateBytes(std::size_t bytes, std::size_t alignment) {
   if (counting()) {
     // Count the worst-case padding so that any real buffer of used() bytes, however aligned,
     // holds the same layout.
+    const std::size_t room = static_cast<std::size_t>(-1) - offset_;
+    if (alignment - 1 > room || bytes > room - (alignment - 1)) {  // the count would wrap
+      failed_ = true;
+      return nullptr;
+    }
     offset_ += (alignment - 1) + bytes;
     if (offset_ > high_water_) high_water_ = offset_;
     return nullptr;

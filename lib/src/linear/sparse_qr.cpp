@@ -41,7 +41,8 @@ std::size_t SparseQr::denseWorkspaceBound(std::uint32_t total_dim, std::uint32_t
   const std::size_t pending = conditionals;
   const std::size_t stack = s * (n + 1) * (2 * n + 1 + max_factor_rows);
   const std::size_t outputs = 2 * (s * (n + 1) * (n + 1) + sizeof(VarIndex) * n);
-  return conditionals + pending + stack + outputs + 4 * kBlockAlign * (n + 2);
+  const std::size_t column_scales = s * n + kBlockAlign;
+  return column_scales + conditionals + pending + stack + outputs + 4 * kBlockAlign * (n + 2);
 }
 
 std::size_t SparseQr::requiredBytes(const SparseQrCapacity& capacity) {
@@ -81,7 +82,7 @@ Scalar* SparseQr::blockData(const Block& b) const {
 void SparseQr::compact() {
   // Slide every live block down over the dead ones, in creation order (offsets only decrease,
   // so memmove never overwrites a block not yet moved).
-  std::size_t write = 0;
+  std::size_t write = blocks_base_;
   for (std::uint32_t i = 0; i < num_created_; ++i) {
     const std::uint32_t id = creation_[i];
     Block& b = (id & kContributionBit) ? contributions_[id & ~kContributionBit] : conditionals_[id];
@@ -117,7 +118,25 @@ Status SparseQr::factorize(const LinearSystem& system, const Ordering& ordering,
   system_ = &system;
   ordering_ = &ordering;
   residual_ = 0;
-  bottom_ = 0;
+  // The first bytes of the workspace hold each unknown's column norm in the whole system (damping
+  // included): the scale a pivot is judged against. A column of the current stack is no measure:
+  // after earlier eliminations it can be pure rounding noise of a dependent column.
+  const std::size_t norm_bytes = alignUp(sizeof(Scalar) * system.totalDim(), kBlockAlign);
+  if (norm_bytes > workspace_bytes_) return Status::kOutOfMemory;
+  column_scale_ = reinterpret_cast<Scalar*>(workspace_);
+  for (std::uint32_t i = 0; i < system.totalDim(); ++i) column_scale_[i] = damping != nullptr ? damping[i] * damping[i] : 0;
+  for (std::uint32_t f = 0; f < nf; ++f) {
+    const FactorView view = system.factor(f);
+    for (std::uint32_t k = 0, col = 0; k < view.num_keys; ++k) {
+      Scalar* scale = column_scale_ + system.offset(view.keys[k]);
+      for (std::uint32_t j = 0; j < system.dim(view.keys[k]); ++j)
+        for (std::uint32_t r = 0; r < view.rows; ++r) scale[j] += view.at(r, col + j) * view.at(r, col + j);
+      col += system.dim(view.keys[k]);
+    }
+  }
+  for (std::uint32_t i = 0; i < system.totalDim(); ++i) column_scale_[i] = std::sqrt(column_scale_[i]);
+  blocks_base_ = norm_bytes;
+  bottom_ = blocks_base_;
   num_created_ = 0;
   num_contributions_ = 0;
   for (std::uint32_t v = 0; v < nv; ++v) {
@@ -305,21 +324,13 @@ Status SparseQr::factorize(const LinearSystem& system, const Ordering& ordering,
     // 4. Eliminate every variable column: the frontal ones give the conditional, the separator
     //    ones leave a triangular factor of at most n - dv rows to pass on (the staircase keeps
     //    that cheap when the rows were triangular already). Rows without a pivot are residual.
-    Scalar column_norm[8];
-    Scalar* norms = dv <= 8 ? column_norm : nullptr;
-    if (norms != nullptr)
-      for (std::uint32_t j = 0; j < dv; ++j) {
-        Scalar s = 0;
-        for (std::uint32_t i = 0; i < filled; ++i) s += M[static_cast<std::size_t>(i) * width + j] * M[static_cast<std::size_t>(i) * width + j];
-        norms[j] = std::sqrt(s);
-      }
     const std::uint32_t rows_after = static_cast<std::uint32_t>(householderTriangularize(
         M, static_cast<int>(filled), static_cast<int>(width), static_cast<int>(width), static_cast<int>(n),
         staircase ? row_end : nullptr, pivot_of_column, work));
     for (std::uint32_t i = rows_after; i < filled; ++i) residual_ += rhsOf(i) * rhsOf(i);
     for (std::uint32_t j = 0; j < dv; ++j) {
       const Scalar diag = std::abs(M[static_cast<std::size_t>(j) * width + j]);
-      const Scalar scale = norms != nullptr ? norms[j] : Scalar(1);
+      const Scalar scale = column_scale_[system.offset(v) + j];
       if (pivot_of_column[j] != static_cast<int>(j) || !(diag > Scalar(1e3) * kEpsilon * scale) || !isFinite(diag)) {
         clearColumns();
         return Status::kSingular;

@@ -91,7 +91,9 @@ class SparseQr {
   SparseQrCapacity capacity_;
   unsigned char* workspace_ = nullptr;
   std::size_t workspace_bytes_ = 0;
+  std::size_t blocks_base_ = 0;  // blocks start after the column scales
   std::size_t bottom_ = 0;
+  Scalar* column_scale_ = nullptr;
   std::size_t high_water_ = 0;
 
   Block* conditionals_ = nullptr;   // by variable
