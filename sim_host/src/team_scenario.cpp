@@ -64,6 +64,7 @@ Scenario generateTeamScenario(const TeamScenarioParams& p) {
     }
   }
   const PoseXYT world_to_r0 = inverse(field_poses[0][0]);
+  const double noise = p.add_noise ? 1.0 : 0.0;  // the stream is drawn either way
   for (int r = 0; r < p.robots; ++r) {
     RobotData robot;
     robot.id = r;
@@ -75,8 +76,8 @@ Scenario generateTeamScenario(const TeamScenarioParams& p) {
       o.from = k;
       o.to = k + 1;
       const PoseXYT exact = between(truth[k], truth[k + 1]);
-      const PoseXYT n{rng.normal(p.sigma_odometry_xy), rng.normal(p.sigma_odometry_xy),
-                      rng.normal(p.sigma_odometry_theta)};
+      const PoseXYT n{noise * rng.normal(p.sigma_odometry_xy), noise * rng.normal(p.sigma_odometry_xy),
+                      noise * rng.normal(p.sigma_odometry_theta)};
       o.delta = compose(exact, n);
       for (auto& row : o.info)
         for (double& v : row) v = 0;
@@ -98,7 +99,7 @@ Scenario generateTeamScenario(const TeamScenarioParams& p) {
         m.sigma_bearing = p.sigma_bearing;
         m.sigma_range = p.sigma_range;
         // Draw the noise first so that the outlier decision does not shift the stream.
-        const double nb = rng.normal(p.sigma_bearing), nr = rng.normal(p.sigma_range);
+        const double nb = noise * rng.normal(p.sigma_bearing), nr = noise * rng.normal(p.sigma_range);
         if (p.outlier_rate > 0 && rng.uniform() < p.outlier_rate) {
           m.bearing = rng.uniform(-kPi, kPi);
           m.range = rng.uniform(0.1, p.max_range);

@@ -54,6 +54,7 @@ struct TeamScenarioParams {
   double frame_sigma_xy = 0.5;     ///< perturbation of frames_init, metres
   double frame_sigma_theta = 0.05; ///< radians
   double outlier_rate = 0.0;       ///< fraction of measurements replaced by random ones
+  bool add_noise = true;           ///< false: exact measurements (sigmas still weight them)
   std::uint64_t seed = 1;
 };
 
