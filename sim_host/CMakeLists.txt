@@ -1,11 +1,15 @@
 # Host-side support shared by the CLI, the tests and the benchmarks (may use the heap freely).
-add_library(ddfsam_sim_core STATIC src/circle_scenario.cpp src/load_local_map.cpp src/team_scenario.cpp src/naive.cpp src/metrics.cpp)
+file(GLOB DDFSAM_SIM_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+list(REMOVE_ITEM DDFSAM_SIM_CORE_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/main.cpp)
+add_library(ddfsam_sim_core STATIC ${DDFSAM_SIM_CORE_SOURCES})
 target_include_directories(ddfsam_sim_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(ddfsam_sim_core PUBLIC ddfsam)
 target_compile_options(ddfsam_sim_core PRIVATE -Wall -Wextra)
 
 if(DDFSAM_BUILD_SIM)
-  add_executable(ddfsam_sim src/main.cpp)
+  file(GLOB DDFSAM_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/cli/*.cpp)
+  add_executable(ddfsam_sim src/main.cpp ${DDFSAM_CLI_SOURCES})
+  target_include_directories(ddfsam_sim PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
   target_link_libraries(ddfsam_sim PRIVATE ddfsam_sim_core)
   target_compile_options(ddfsam_sim PRIVATE -Wall -Wextra)
 endif()
