@@ -2,3 +2,7 @@
 add_executable(bench_local_sam bench_local_sam.cpp)
 target_link_libraries(bench_local_sam PRIVATE ddfsam_sim_core)
 target_compile_options(bench_local_sam PRIVATE -Wall -Wextra)
+
+add_executable(bench_naive bench_naive.cpp)
+target_link_libraries(bench_naive PRIVATE ddfsam_sim_core)
+target_compile_options(bench_naive PRIVATE -Wall -Wextra)
