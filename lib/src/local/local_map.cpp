@@ -67,6 +67,11 @@ Status LocalMap::layOut(Arena& arena, const Config& config) {
   pose_variable_ = arena.allocate<std::uint32_t>(config.max_poses);
   landmark_variable_ = arena.allocate<std::uint32_t>(config.max_landmarks);
   variable_dims_ = arena.allocate<std::uint8_t>(nv);
+  landmark_flags_ = arena.allocate<std::uint8_t>(nv);
+  variable_item_ = arena.allocate<std::uint32_t>(nv);
+  slot_by_id_ = arena.allocate<std::uint32_t>(config.max_landmarks);
+  landmark_rank_ = arena.allocate<std::uint32_t>(config.max_landmarks);
+  order_scratch_ = arena.allocate<linear::VarIndex>(nv);
   const linear::LinearSystemCapacity sys_cap = systemCapacity(config);
   linear::SparseQrCapacity qr_cap;
   qr_cap.max_variables = nv;
@@ -107,8 +112,10 @@ Status LocalMap::init(const Config& config, void* buffer, std::size_t bytes, con
   num_variables_ = 0;
   poses_[0] = Pose2();
   pose_variable_[0] = num_variables_;
+  variable_item_[num_variables_] = 0;
   variable_dims_[num_variables_++] = 3;
   num_poses_ = 1;
+  condense_sequence_ = 0;
   initialized_ = true;
   return Status::kOk;
 }
@@ -125,6 +132,7 @@ Result<PoseIndex> LocalMap::addPose(const Pose2& odometry, const Mat3& informati
   odometry_[index - 1].sqrt_information = sqrt_info;
   poses_[index] = poses_[index - 1].compose(odometry);
   pose_variable_[index] = num_variables_;
+  variable_item_[num_variables_] = index;
   variable_dims_[num_variables_++] = 3;
   ++num_poses_;
   return index;
@@ -146,6 +154,7 @@ Status LocalMap::addBearingRange(PoseIndex pose, LandmarkId id, Scalar bearing, 
     landmark_ids_[slot] = id;
     landmarks_[slot] = factor.landmarkFrom(poses_[pose]);
     landmark_variable_[slot] = num_variables_;
+    variable_item_[num_variables_] = slot;
     variable_dims_[num_variables_++] = 2;
     ++num_landmarks_;
   }
@@ -194,6 +203,58 @@ nonlinear::LmSummary LocalMap::optimize(const nonlinear::LmParams& params) {
   if (summary.status != Status::kOk) return summary;
   LocalProblem problem(*this);
   return nonlinear::optimizeLm(problem, params, system_, ordering_, solver_, lm_workspace_);
+}
+
+Status LocalMap::condense(std::uint16_t robot_id, std::uint64_t timestamp, condensed::CondensedGraph* out) {
+  if (!initialized_) return Status::kNotInitialized;
+  if (out == nullptr) return Status::kInvalidArgument;
+  if (num_landmarks_ == 0) return Status::kNotFound;
+  if (num_landmarks_ > out->capacity()) return Status::kCapacityExceeded;
+  DDF_TRY(system_.setVariables(Span<const std::uint8_t>(variable_dims_, num_variables_)));
+  DDF_TRY(linearize(system_));
+  // Landmark slots in increasing id order (insertion sort: runs once per condense, n is small).
+  for (std::uint32_t k = 0; k < num_landmarks_; ++k) {
+    std::uint32_t pos = k;
+    for (; pos > 0 && landmark_ids_[slot_by_id_[pos - 1]] > landmark_ids_[k]; --pos) slot_by_id_[pos] = slot_by_id_[pos - 1];
+    slot_by_id_[pos] = k;
+  }
+  // Poses in minimum-degree order, then the landmarks by id: the landmark block of R is dense
+  // anyway (the trajectory couples every landmark), and in id order the landmark conditionals
+  // are the rows of the condensed R as they stand.
+  for (std::uint32_t v = 0; v < num_variables_; ++v) landmark_flags_[v] = variable_dims_[v] == 2 ? 1 : 0;
+  DDF_TRY(minimum_degree_.compute(system_, Span<const std::uint8_t>(landmark_flags_, num_variables_), &ordering_));
+  for (std::uint32_t step = 0; step < num_poses_; ++step) order_scratch_[step] = ordering_.at(step);
+  for (std::uint32_t k = 0; k < num_landmarks_; ++k) order_scratch_[num_poses_ + k] = landmark_variable_[slot_by_id_[k]];
+  DDF_TRY(ordering_.set(Span<const linear::VarIndex>(order_scratch_, num_variables_)));
+  DDF_TRY(solver_.factorize(system_, ordering_, nullptr));
+
+  // Read R and d off the landmark conditionals. A separator key is a later landmark; its rank in
+  // id order is its column block.
+  for (std::uint32_t k = 0; k < num_landmarks_; ++k) landmark_rank_[slot_by_id_[k]] = k;
+  DDF_TRY(out->resize(num_landmarks_));
+  const std::size_t packed = condensed::CondensedGraph::packedSize(num_landmarks_);
+  for (std::size_t i = 0; i < packed; ++i) out->packedR()[i] = 0;
+  for (std::uint32_t k = 0; k < num_landmarks_; ++k) {
+    const std::uint32_t slot = slot_by_id_[k];
+    out->ids()[k] = landmark_ids_[slot];
+    out->linearizationPoint()[2 * k] = landmarks_[slot].x;
+    out->linearizationPoint()[2 * k + 1] = landmarks_[slot].y;
+    const linear::ConditionalView cond = solver_.conditional(landmark_variable_[slot]);
+    for (std::uint32_t r = 0; r < 2; ++r) {
+      const std::uint32_t row = 2 * k + r;
+      out->d()[row] = cond.rhs(r);
+      for (std::uint32_t c = r; c < 2; ++c) out->R(row, 2 * k + c) = cond.at(r, c);
+      for (std::uint32_t key = 1, col = 2; key < cond.num_keys; ++key, col += 2) {
+        const std::uint32_t rank = landmark_rank_[variable_item_[cond.keys[key]]];
+        out->R(row, 2 * rank) = cond.at(r, col);
+        out->R(row, 2 * rank + 1) = cond.at(r, col + 1);
+      }
+    }
+  }
+  out->robot_id = robot_id;
+  out->sequence = ++condense_sequence_;
+  out->timestamp = timestamp;
+  return Status::kOk;
 }
 
 Status LocalMap::setPoseEstimate(PoseIndex index, const Pose2& pose) {

@@ -13,6 +13,7 @@
 #include "ddfsam/core/matrix.hpp"
 #include "ddfsam/core/result.hpp"
 #include "ddfsam/core/status.hpp"
+#include "ddfsam/condensed/condensed_graph.hpp"
 #include "ddfsam/factors/bearing_range.hpp"
 #include "ddfsam/factors/pose_factors.hpp"
 #include "ddfsam/factors/robust.hpp"
@@ -65,6 +66,14 @@ class LocalMap {
   /// Optimizes all poses and landmarks from the current estimate.
   nonlinear::LmSummary optimize(const nonlinear::LmParams& params = {});
 
+  /// Condenses the map into `out` (module 2 of the method): re-linearizes at the current estimate
+  /// and eliminates every pose, landmarks last, leaving the exact Gaussian marginal on the
+  /// landmarks in square-root form, in increasing id order, at the current landmark estimates.
+  /// The sequence number increases with every successful call. kCapacityExceeded if `out` holds
+  /// fewer landmarks than the map, kSingular if some landmark is not determined by the data
+  /// (e.g. seen from a single pose with too little information), kNotFound with no landmarks.
+  Status condense(std::uint16_t robot_id, std::uint64_t timestamp, condensed::CondensedGraph* out);
+
   std::uint32_t numPoses() const { return num_poses_; }
   std::uint32_t numLandmarks() const { return num_landmarks_; }
   std::uint32_t numMeasurements() const { return num_measurements_; }
@@ -106,6 +115,12 @@ class LocalMap {
   std::uint32_t* pose_variable_ = nullptr;
   std::uint32_t* landmark_variable_ = nullptr;
   std::uint8_t* variable_dims_ = nullptr;
+  std::uint32_t* variable_item_ = nullptr;        // per variable: its pose index or landmark slot
+  std::uint8_t* landmark_flags_ = nullptr;        // per variable: 1 for landmarks (condense)
+  std::uint32_t* slot_by_id_ = nullptr;           // landmark slots in increasing id order
+  std::uint32_t* landmark_rank_ = nullptr;        // landmark slot -> its rank in id order
+  linear::VarIndex* order_scratch_ = nullptr;     // condense's ordering
+  std::uint32_t condense_sequence_ = 0;
   std::uint32_t num_variables_ = 0;
   LandmarkIndex index_;
   linear::LinearSystem system_;
