@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "ddfsam/condensed/condensed_graph.hpp"
 #include "ddfsam/local/local_map.hpp"
 #include "ddfsam_sim/circle_scenario.hpp"
 #include "ddfsam_sim/load_local_map.hpp"
@@ -58,6 +59,33 @@ int main(int argc, char** argv) {
       return 1;
     }
   }
+  // Condense at the optimum (relinearize, eliminate every pose, landmarks last), timed on its own.
+  std::vector<double> condense_times;
+  std::uint32_t condensed_landmarks = 0;
+  {
+    ddfsam::local::LocalMap map;
+    if (map.init(config, buffer.data(), buffer.size()) != ddfsam::Status::kOk ||
+        ddfsam::sim::loadIntoLocalMap(scenario, map) != ddfsam::Status::kOk || map.optimize().status != ddfsam::Status::kOk) {
+      std::fprintf(stderr, "setup for condense failed\n");
+      return 1;
+    }
+    std::vector<unsigned char> graph_buffer(ddfsam::condensed::CondensedGraph::requiredBytes(map.numLandmarks()));
+    ddfsam::Arena arena(graph_buffer.data(), graph_buffer.size());
+    ddfsam::condensed::CondensedGraph graph;
+    if (graph.init(arena, map.numLandmarks()) != ddfsam::Status::kOk) return 1;
+    for (int r = 0; r < repeats; ++r) {
+      const auto start = std::chrono::steady_clock::now();
+      if (map.condense(0, 0, &graph) != ddfsam::Status::kOk) {
+        std::fprintf(stderr, "condense failed\n");
+        return 1;
+      }
+      condense_times.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
+    }
+    condensed_landmarks = graph.numLandmarks();
+  }
+  std::sort(condense_times.begin(), condense_times.end());
+  const double condense_median = condense_times[condense_times.size() / 2];
+
   std::vector<double> sorted = times;
   std::sort(sorted.begin(), sorted.end());
   const double median = sorted[sorted.size() / 2];
@@ -68,15 +96,17 @@ int main(int argc, char** argv) {
   std::printf("  iterations %u accepted / %u linear solves, cost %.9g -> %.9g\n", summary.iterations,
               summary.linear_solves, double(summary.initial_cost), double(summary.final_cost));
   std::printf("  memory: caller buffer %zu bytes, solver workspace high water %zu bytes\n", buffer.size(), high_water);
+  std::printf("  condense median %.3f ms (min %.3f, %d repeats), %u landmarks\n", condense_median, condense_times.front(),
+              repeats, condensed_landmarks);
   if (json_path != nullptr) {
     FILE* f = std::fopen(json_path, "w");
     if (f == nullptr) return 1;
     std::fprintf(f,
                  "{\"benchmark\": \"local_sam\", \"poses\": %d, \"landmarks\": %u, \"measurements\": %u, "
                  "\"median_ms\": %.4f, \"min_ms\": %.4f, \"repeats\": %d, \"iterations\": %u, \"linear_solves\": %u, "
-                 "\"final_cost\": %.12g, \"buffer_bytes\": %zu, \"solver_high_water_bytes\": %zu}\n",
+                 "\"final_cost\": %.12g, \"buffer_bytes\": %zu, \"solver_high_water_bytes\": %zu, \"condense_median_ms\": %.4f}\n",
                  poses, landmarks, measurements, median, sorted.front(), repeats, summary.iterations,
-                 summary.linear_solves, double(summary.final_cost), buffer.size(), high_water);
+                 summary.linear_solves, double(summary.final_cost), buffer.size(), high_water, condense_median);
     std::fclose(f);
   }
   return 0;
