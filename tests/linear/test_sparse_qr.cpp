@@ -421,7 +421,9 @@ TEST_CASE("SparseQr with damping equals the dense solve of the stacked system A 
     const VectorXd x_ref = denseSolve(Ad, bd);
     const double min_cost = (Ad * x_ref - bd).squaredNorm();
     // The undamped solution must differ, or this test could not tell damping from no damping.
-    REQUIRE(relErr(denseSolve(dense.A, dense.b), x_ref) > 1e3 * kTol);
+    // (Both are dense double solves: the margin is against the comparison tolerance, capped so
+    // that a float build's looser tolerance does not ask for more than damping can change.)
+    REQUIRE(relErr(denseSolve(dense.A, dense.b), x_ref) > std::min(1e3 * kTol, 0.05));
     std::vector<Scalar> dmp(n);
     for (std::uint32_t i = 0; i < n; ++i) dmp[i] = static_cast<Scalar>(damping(i));
     for (OrderKind kind : kAllOrders) {
