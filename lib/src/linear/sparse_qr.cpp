@@ -22,12 +22,15 @@ struct RowBlock {
   std::uint32_t rows;
   std::uint32_t cols;
   const Scalar* data;
+  const std::uint32_t* leads;  // pending factors: each row's leading column (in the block's
+                               // columns); original factors: null (dense over their keys)
 };
 
 }  // namespace
 
+// A block: its keys, each row's leading column, then its rows.
 std::size_t SparseQr::blockBytes(std::uint32_t num_keys, std::uint32_t rows, std::uint32_t cols) {
-  return alignUp(sizeof(VarIndex) * num_keys, kBlockAlign) +
+  return alignUp(sizeof(VarIndex) * num_keys, kBlockAlign) + alignUp(sizeof(std::uint32_t) * rows, kBlockAlign) +
          alignUp(sizeof(Scalar) * static_cast<std::size_t>(rows) * (cols + 1), kBlockAlign);
 }
 
@@ -75,8 +78,13 @@ const VarIndex* SparseQr::blockKeys(const Block& b) const {
   return reinterpret_cast<const VarIndex*>(workspace_ + b.offset);
 }
 
+std::uint32_t* SparseQr::blockLeads(const Block& b) const {
+  return reinterpret_cast<std::uint32_t*>(workspace_ + b.offset + alignUp(sizeof(VarIndex) * b.num_keys, kBlockAlign));
+}
+
 Scalar* SparseQr::blockData(const Block& b) const {
-  return reinterpret_cast<Scalar*>(workspace_ + b.offset + alignUp(sizeof(VarIndex) * b.num_keys, kBlockAlign));
+  return reinterpret_cast<Scalar*>(workspace_ + b.offset + alignUp(sizeof(VarIndex) * b.num_keys, kBlockAlign) +
+                                   alignUp(sizeof(std::uint32_t) * b.rows, kBlockAlign));
 }
 
 void SparseQr::compact() {
@@ -157,10 +165,10 @@ Status SparseQr::factorize(const LinearSystem& system, const Ordering& ordering,
   auto rowBlock = [&](std::int32_t ref) {
     if (ref < first_contribution) {
       const FactorView view = system.factor(static_cast<std::uint32_t>(ref));
-      return RowBlock{view.keys, view.num_keys, view.rows, view.cols, view.data};
+      return RowBlock{view.keys, view.num_keys, view.rows, view.cols, view.data, nullptr};
     }
     const Block& b = contributions_[ref - first_contribution];
-    return RowBlock{blockKeys(b), b.num_keys, b.rows, b.cols, blockData(b)};
+    return RowBlock{blockKeys(b), b.num_keys, b.rows, b.cols, blockData(b), blockLeads(b)};
   };
 
   for (std::uint32_t step = 0; step < nv; ++step) {
@@ -213,7 +221,7 @@ Status SparseQr::factorize(const LinearSystem& system, const Ordering& ordering,
     // Per row: its scalars and its leading column; per column: the staircase, the pivot row and
     // the kernel's work vector.
     const std::size_t row_bytes = sizeof(Scalar) * width + sizeof(int);
-    const std::size_t fixed_bytes = (2 * sizeof(int) + sizeof(Scalar)) * width + 3 * kBlockAlign;
+    const std::size_t fixed_bytes = (3 * sizeof(int) + sizeof(Scalar)) * width + 3 * kBlockAlign;
     const std::uint32_t min_rows = (n + max_block_rows + dv < rows_total) ? n + max_block_rows + dv : rows_total;
     auto availableRows = [&]() -> std::size_t {
       const std::size_t used = bottom_ + reserved_out + fixed_bytes;
@@ -234,6 +242,7 @@ Status SparseQr::factorize(const LinearSystem& system, const Ordering& ordering,
     int* lead = reinterpret_cast<int*>(work + width);
     int* row_end = lead + stack_rows;
     int* pivot_of_column = row_end + width;
+    int* column_map = pivot_of_column + width;  // the current block's columns -> stack columns
     for (std::size_t i = 0; i < static_cast<std::size_t>(stack_rows) * width; ++i) M[i] = 0;
     const std::size_t in_use = bottom_ + reserved_out + (workspace_bytes_ - stack_offset);
     if (in_use > high_water_) high_water_ = in_use;
@@ -255,26 +264,30 @@ Status SparseQr::factorize(const LinearSystem& system, const Ordering& ordering,
       }
       filled = pivots;
     };
-    // Visits every row to stack: the damping rows, then each block's rows.
+    // Visits every row to stack: the damping rows, then each block's rows (with column_map set
+    // to where the block's columns go in the stack).
     auto forEachRow = [&](auto&& visit) {
       if (damping != nullptr)
         for (std::uint32_t j = 0; j < dv; ++j) visit(nullptr, j);
       for (std::int32_t ref = head_[v]; ref != -1; ref = next_[ref]) {
         const RowBlock block = rowBlock(ref);
+        for (std::uint32_t k = 0, fc = 0; k < block.num_keys; ++k) {
+          const std::uint32_t d = system.dim(block.keys[k]);
+          for (std::uint32_t j = 0; j < d; ++j) column_map[fc + j] = column_[block.keys[k]] + static_cast<int>(j);
+          fc += d;
+        }
         for (std::uint32_t r = 0; r < block.rows; ++r) visit(&block, r);
       }
     };
+    // A row's leading column. An original factor's rows are taken as dense over their keys, so
+    // they lead at the first column of their first key in the stack (a zero there only costs a
+    // little work); a pending factor knows where each of its rows starts.
     auto leadingColumn = [&](const RowBlock* block, std::uint32_t r) -> int {
       if (block == nullptr) return static_cast<int>(r);
+      if (block->leads != nullptr) return block->leads[r] < block->cols ? column_map[block->leads[r]] : static_cast<int>(n);
       int best = static_cast<int>(n);
-      const Scalar* row = block->data + static_cast<std::size_t>(r) * (block->cols + 1);
-      for (std::uint32_t k = 0, fc = 0; k < block->num_keys; ++k) {
-        const VarIndex u = block->keys[k];
-        const std::uint32_t d = system.dim(u);
-        for (std::uint32_t j = 0; j < d; ++j)
-          if (row[fc + j] != 0 && column_[u] + static_cast<int>(j) < best) best = column_[u] + static_cast<int>(j);
-        fc += d;
-      }
+      for (std::uint32_t k = 0; k < block->num_keys; ++k)
+        if (column_[block->keys[k]] < best) best = column_[block->keys[k]];
       return best;
     };
     auto placeRow = [&](const RowBlock* block, std::uint32_t r, std::uint32_t dest) {
@@ -284,12 +297,7 @@ Status SparseQr::factorize(const LinearSystem& system, const Ordering& ordering,
         return;
       }
       const Scalar* row = block->data + static_cast<std::size_t>(r) * (block->cols + 1);
-      for (std::uint32_t k = 0, fc = 0; k < block->num_keys; ++k) {
-        const VarIndex u = block->keys[k];
-        const std::uint32_t d = system.dim(u);
-        for (std::uint32_t j = 0; j < d; ++j) dst[column_[u] + static_cast<int>(j)] = row[fc + j];
-        fc += d;
-      }
+      for (std::uint32_t c = 0; c < block->cols; ++c) dst[column_map[c]] = row[c];
       dst[n] = row[block->cols];
     };
     if (staircase) {
@@ -368,6 +376,10 @@ Status SparseQr::factorize(const LinearSystem& system, const Ordering& ordering,
         creation_[num_created_++] = kContributionBit | c_idx;
         VarIndex* keys = const_cast<VarIndex*>(blockKeys(contrib));
         for (std::uint32_t i = 0; i < ns; ++i) keys[i] = separator_[i];
+        // Row r of the factor is the pivot row of some column: that column is where it starts.
+        std::uint32_t* leads = blockLeads(contrib);
+        for (std::uint32_t c = dv; c < n; ++c)
+          if (pivot_of_column[c] >= static_cast<int>(dv)) leads[pivot_of_column[c] - static_cast<int>(dv)] = c - dv;
         Scalar* data = blockData(contrib);
         const std::uint32_t cw = n - dv + 1;
         for (std::uint32_t r = 0; r < contrib.rows; ++r)

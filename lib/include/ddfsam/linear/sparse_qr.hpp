@@ -82,6 +82,7 @@ class SparseQr {
     std::uint8_t alive = 0;
   };
   const VarIndex* blockKeys(const Block& b) const;
+  std::uint32_t* blockLeads(const Block& b) const;
   Scalar* blockData(const Block& b) const;
   static std::size_t blockBytes(std::uint32_t num_keys, std::uint32_t rows, std::uint32_t cols);
   Status allocateBlock(std::uint32_t num_keys, std::uint32_t rows, std::uint32_t cols,
