@@ -28,3 +28,8 @@ add_library(ddfsam_heap_canary_good STATIC ${CMAKE_SOURCE_DIR}/cmake/no_heap_can
 add_test(NAME no_heap_no_throw_selftest
          COMMAND ${CMAKE_SOURCE_DIR}/cmake/check_no_heap_selftest.sh
                  $<TARGET_FILE:ddfsam_heap_canary_bad> $<TARGET_FILE:ddfsam_heap_canary_good> ${CMAKE_NM})
+
+# --- the ddfsam_sim command line, end to end (tests/cli/cli_end_to_end.sh)
+if(TARGET ddfsam_sim)
+  add_test(NAME cli_end_to_end COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_end_to_end.sh $<TARGET_FILE:ddfsam_sim>)
+endif()

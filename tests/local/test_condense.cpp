@@ -142,7 +142,8 @@ TEST_CASE("condense: R^T R and R^T d are the Schur complement onto the landmarks
       CHECK(f.graph.linearizationPoint()[2 * k + 1] == l.y);
     }
     const MatrixXd R = denseR(f.graph);
-    const VectorXd d = Eigen::Map<const VectorXd>(f.graph.d(), nl);
+    VectorXd d(nl);
+    for (int i = 0; i < nl; ++i) d(i) = f.graph.d()[i];
 
     // (a) Dense QR with the landmarks last: its trailing block is a square root of the marginal.
     Eigen::HouseholderQR<MatrixXd> qr(A);

@@ -1,0 +1,204 @@
+// `ddfsam_sim run` and the default (no command) run: solve a scenario with every requested method,
+// score it against truth, write metrics.json, map_<method>.txt and report.svg, print a summary.
+#include <cstdio>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "args.hpp"
+#include "commands.hpp"
+#include "ddfsam_sim/naive.hpp"
+#include "ddfsam_sim/scenario_io.hpp"
+#include "options.hpp"
+#include "report.hpp"
+
+namespace ddfsam::sim::cli {
+
+namespace {
+
+struct RunOptions {
+  std::string scenario_name;
+  std::string out_dir;
+  bool naive = true;
+  bool ddf = false;
+  factors::RobustKernel robust;
+};
+
+MethodOutcome runNaive(const Scenario& scenario, const RunOptions& options) {
+  std::size_t poses = 0;
+  for (const RobotData& r : scenario.robots) poses += r.initial.size();
+  std::printf("[naive] solving %zu robots, %zu poses in one graph ...\n", scenario.robots.size(), poses);
+  std::fflush(stdout);
+  NaiveOptions naive_options;
+  naive_options.robust = options.robust;
+  const NaiveResult result = solveNaive(scenario, naive_options);
+  MethodOutcome o;
+  o.name = "naive";
+  o.status = result.status;
+  o.total_ms = result.total_ms;
+  o.iterations = result.summary.iterations;
+  o.final_cost = double(result.summary.final_cost);
+  o.landmarks = result.landmarks;
+  o.poses = result.poses;
+  o.error_aligned = landmarkErrorAligned(result.landmarks, scenario.truth.landmarks);
+  if (result.status != Status::kOk)
+    std::fprintf(stderr, "[naive] failed: %s (%s)\n", statusName(result.status), result.message.c_str());
+  return o;
+}
+
+void printSummary(const std::vector<MethodOutcome>& outcomes) {
+  std::printf("\n%-8s %-14s %10s %6s %14s %16s %10s\n", "method", "status", "time_ms", "iters", "final_cost",
+              "landmark_err_m", "landmarks");
+  for (const MethodOutcome& o : outcomes) {
+    char err[32] = "n/a";
+    if (o.error_aligned.ok) std::snprintf(err, sizeof err, "%.4f", o.error_aligned.mean);
+    std::printf("%-8s %-14s %10.1f %6u %14.6g %16s %10zu\n", o.name.c_str(), statusName(o.status), o.total_ms,
+                o.iterations, o.final_cost, err, o.landmarks.size());
+  }
+}
+
+int runScenario(const Scenario& scenario, const RunOptions& options) {
+  std::error_code ec;
+  std::filesystem::create_directories(options.out_dir, ec);
+  if (ec) {
+    std::fprintf(stderr, "ddfsam_sim: cannot create %s: %s\n", options.out_dir.c_str(), ec.message().c_str());
+    return 2;
+  }
+  std::vector<MethodOutcome> outcomes;
+  if (options.naive) outcomes.push_back(runNaive(scenario, options));
+  if (options.ddf) std::printf("[ddf] not available yet: it arrives with the neighbourhood-map issue\n");
+  const std::string dir = options.out_dir + "/";
+  bool io_ok = writeMetricsJson(dir + "metrics.json", options.scenario_name, scenario, outcomes);
+  for (const MethodOutcome& o : outcomes) io_ok = writeMapFile(dir + "map_" + o.name + ".txt", o.landmarks) && io_ok;
+  io_ok = writeReportSvg(dir + "report.svg", scenario, outcomes) && io_ok;
+  if (!io_ok) {
+    std::fprintf(stderr, "ddfsam_sim: could not write the results under %s\n", options.out_dir.c_str());
+    return 2;
+  }
+  printSummary(outcomes);
+  std::printf("\nwrote %smetrics.json, %sreport.svg and the maps\n", dir.c_str(), dir.c_str());
+  for (const MethodOutcome& o : outcomes)
+    if (o.status != Status::kOk) return 1;
+  return 0;
+}
+
+bool readMethod(const Args& args, RunOptions* options, std::string* error) {
+  const std::string method = args.str("method", "all");
+  if (method == "naive") options->naive = true, options->ddf = false;
+  else if (method == "ddf") options->naive = false, options->ddf = true;
+  else if (method == "all") options->naive = true, options->ddf = true;
+  else {
+    *error = "--method expects naive, ddf or all, got '" + method + "'";
+    return false;
+  }
+  return parseRobust(args.str("robust", "none"), &options->robust, error);
+}
+
+}  // namespace
+
+int cmdRun(int argc, char** argv) {
+  Args args(argc, argv, 2);
+  args.option("scenario");
+  args.option("out");
+  args.option("method");
+  args.option("robust");
+  if (!args.parse()) {
+    std::fprintf(stderr, "ddfsam_sim run: %s\n", args.error().c_str());
+    return 2;
+  }
+  if (args.helpRequested()) {
+    std::printf(
+        "usage: ddfsam_sim run --scenario DIR --out DIR [--method naive|ddf|all] [--robust huber:K|cauchy:K|none]\n"
+        "  Solves the scenario directory with each method and writes metrics.json, map_<method>.txt\n"
+        "  (lines LANDMARK l x y, robot 0's frame) and report.svg under --out.\n");
+    return 0;
+  }
+  if (!args.has("scenario") || !args.has("out") || !args.positionals().empty()) {
+    std::fprintf(stderr, "ddfsam_sim run: needs --scenario DIR and --out DIR (try --help)\n");
+    return 2;
+  }
+  RunOptions options;
+  std::string error;
+  if (!readMethod(args, &options, &error)) {
+    std::fprintf(stderr, "ddfsam_sim run: %s\n", error.c_str());
+    return 2;
+  }
+  options.scenario_name = args.str("scenario", "");
+  options.out_dir = args.str("out", "");
+  Scenario scenario;
+  ParseError parse_error;
+  ReadStats stats;
+  if (!readScenarioDir(options.scenario_name, &scenario, &parse_error, &stats)) {
+    std::fprintf(stderr, "ddfsam_sim run: %s\n", parse_error.str().c_str());
+    return 2;
+  }
+  if (stats.unknown_tags_skipped > 0) std::printf("[read] skipped %d lines with unknown tags\n", stats.unknown_tags_skipped);
+  return runScenario(scenario, options);
+}
+
+int cmdDefault(int argc, char** argv) {
+  Args args(argc, argv, 1);
+  args.option("out");
+  args.option("robust");
+  args.option("method");
+  declareGeneratorOptions(args);
+  if (!args.parse()) {
+    std::fprintf(stderr, "ddfsam_sim: %s\n", args.error().c_str());
+    return 2;
+  }
+  if (args.helpRequested()) {
+    std::printf(
+        "usage: ddfsam_sim [--out DIR] [--method naive|ddf|all] [--robust huber:K|cauchy:K|none] [generator options]\n"
+        "  Generates the paper's scenario (5 robots x 200 poses by default) into DIR/scenario, runs every\n"
+        "  method on it and writes the results under DIR (default ./ddfsam_out). Generator options:\n%s"
+        "  Other commands: ddfsam_sim --help\n",
+        generatorOptionsHelp());
+    return 0;
+  }
+  TeamScenarioParams params;
+  RunOptions options;
+  std::string error;
+  if (!readGeneratorOptions(args, &params) || !readMethod(args, &options, &error) || !args.positionals().empty()) {
+    std::fprintf(stderr, "ddfsam_sim: %s\n", !error.empty() ? error.c_str() : !args.error().empty() ? args.error().c_str() : "unexpected argument (try --help)");
+    return 2;
+  }
+  options.out_dir = args.str("out", "ddfsam_out");
+  options.scenario_name = options.out_dir + "/scenario";
+  std::printf("[generate] %d robots x %d poses, %d landmarks, seed %llu -> %s\n", params.robots, params.poses,
+              params.landmarks, static_cast<unsigned long long>(params.seed), options.scenario_name.c_str());
+  const Scenario scenario = generateTeamScenario(params);
+  if (!writeScenarioDir(scenario, options.scenario_name, &error)) {
+    std::fprintf(stderr, "ddfsam_sim: %s\n", error.c_str());
+    return 2;
+  }
+  return runScenario(scenario, options);
+}
+
+int cmdGenerate(int argc, char** argv) {
+  Args args(argc, argv, 2);
+  args.option("out");
+  declareGeneratorOptions(args);
+  if (!args.parse()) {
+    std::fprintf(stderr, "ddfsam_sim generate: %s\n", args.error().c_str());
+    return 2;
+  }
+  if (args.helpRequested()) {
+    std::printf("usage: ddfsam_sim generate --out DIR [options]\n  Writes robot_<r>.g2o, truth.txt and frames_init.txt.\n%s",
+                generatorOptionsHelp());
+    return 0;
+  }
+  TeamScenarioParams params;
+  if (!args.has("out") || !args.positionals().empty() || !readGeneratorOptions(args, &params)) {
+    std::fprintf(stderr, "ddfsam_sim generate: %s\n", !args.error().empty() ? args.error().c_str() : "needs --out DIR (try --help)");
+    return 2;
+  }
+  std::string error;
+  if (!writeScenarioDir(generateTeamScenario(params), args.str("out", ""), &error)) {
+    std::fprintf(stderr, "ddfsam_sim generate: %s\n", error.c_str());
+    return 2;
+  }
+  std::printf("wrote %d robots x %d poses to %s\n", params.robots, params.poses, args.str("out", "").c_str());
+  return 0;
+}
+
+}  // namespace ddfsam::sim::cli

@@ -1,0 +1,84 @@
+#include "options.hpp"
+
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+
+namespace ddfsam::sim::cli {
+
+void declareGeneratorOptions(Args& args) {
+  for (const char* name : {"robots", "poses", "landmarks", "field-half-size", "radius", "poses-per-loop", "max-range",
+                           "sigma-odometry-xy", "sigma-odometry-theta", "sigma-bearing", "sigma-range", "frame-sigma-xy",
+                           "frame-sigma-theta", "outlier-rate", "seed"})
+    args.option(name);
+}
+
+bool readGeneratorOptions(Args& args, TeamScenarioParams* p) {
+  long long robots = p->robots, poses = p->poses, landmarks = p->landmarks, per_loop = p->poses_per_loop;
+  long long seed = static_cast<long long>(p->seed);
+  bool ok = args.integer("robots", 1, 64, &robots) && args.integer("poses", 2, 1000000, &poses) &&
+            args.integer("landmarks", 0, 65535, &landmarks) && args.integer("poses-per-loop", 3, 1000000, &per_loop) &&
+            args.integer("seed", 0, (1LL << 62), &seed) &&
+            args.number("field-half-size", 1e-3, 1e6, &p->field_half_size) &&
+            args.number("radius", 1e-3, 1e6, &p->radius) && args.number("max-range", 1e-3, 1e6, &p->max_range) &&
+            args.number("sigma-odometry-xy", 1e-9, 1e3, &p->sigma_odometry_xy) &&
+            args.number("sigma-odometry-theta", 1e-9, 10, &p->sigma_odometry_theta) &&
+            args.number("sigma-bearing", 1e-9, 10, &p->sigma_bearing) &&
+            args.number("sigma-range", 1e-9, 1e3, &p->sigma_range) &&
+            args.number("frame-sigma-xy", 0, 1e3, &p->frame_sigma_xy) &&
+            args.number("frame-sigma-theta", 0, 10, &p->frame_sigma_theta) &&
+            args.number("outlier-rate", 0, 1, &p->outlier_rate);
+  p->robots = static_cast<int>(robots);
+  p->poses = static_cast<int>(poses);
+  p->landmarks = static_cast<int>(landmarks);
+  p->poses_per_loop = static_cast<int>(per_loop);
+  p->seed = static_cast<std::uint64_t>(seed);
+  return ok;
+}
+
+const char* generatorOptionsHelp() {
+  return "  --robots N              robots (5)\n"
+         "  --poses N               poses per robot (200)\n"
+         "  --landmarks N           landmarks (120)\n"
+         "  --field-half-size M     landmarks uniform in [-M, M]^2 (40)\n"
+         "  --radius M              circle radius (14)\n"
+         "  --poses-per-loop N      (60)\n"
+         "  --max-range M           sensing range (12)\n"
+         "  --sigma-odometry-xy M   (0.05)      --sigma-odometry-theta RAD (0.01)\n"
+         "  --sigma-bearing RAD     (0.02)      --sigma-range M (0.10)\n"
+         "  --frame-sigma-xy M      perturbation of frames_init (0.5)\n"
+         "  --frame-sigma-theta RAD (0.05)\n"
+         "  --outlier-rate P        fraction of measurements replaced by random ones (0)\n"
+         "  --seed S                (1): same seed, same files\n";
+}
+
+bool parseRobust(const std::string& text, factors::RobustKernel* out, std::string* error) {
+  if (text == "none") return factors::RobustKernel::make(factors::RobustType::kNone, 1, out) == Status::kOk;
+  const std::size_t colon = text.find(':');
+  const std::string name = text.substr(0, colon);
+  factors::RobustType type;
+  if (name == "huber") type = factors::RobustType::kHuber;
+  else if (name == "cauchy") type = factors::RobustType::kCauchy;
+  else {
+    *error = "--robust expects huber:K, cauchy:K or none, got '" + text + "'";
+    return false;
+  }
+  double k = type == factors::RobustType::kHuber ? 1.345 : 2.3849;
+  if (colon != std::string::npos) {
+    const char* s = text.c_str() + colon + 1;
+    char* end = nullptr;
+    errno = 0;
+    k = std::strtod(s, &end);
+    if (end == s || *end != '\0' || errno != 0) {
+      *error = "--robust: '" + text.substr(colon + 1) + "' is not a number";
+      return false;
+    }
+  }
+  if (factors::RobustKernel::make(type, Scalar(k), out) != Status::kOk) {
+    *error = "--robust: the threshold must be a positive finite number, got '" + text + "'";
+    return false;
+  }
+  return true;
+}
+
+}  // namespace ddfsam::sim::cli

@@ -1,0 +1,36 @@
+// What `ddfsam_sim run` writes: metrics.json, map_<method>.txt and report.svg.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "ddfsam/core/status.hpp"
+#include "ddfsam_sim/metrics.hpp"
+#include "ddfsam_sim/scenario.hpp"
+
+namespace ddfsam::sim::cli {
+
+/// One method's result, as the report shows it. Poses and landmarks are in robot 0's frame.
+struct MethodOutcome {
+  std::string name;  ///< "naive", "ddf"
+  Status status = Status::kOk;
+  double total_ms = 0;
+  unsigned iterations = 0;
+  double final_cost = 0;
+  MapError error_aligned;  ///< against truth landmarks, after rigid alignment (ok=false: no truth)
+  std::vector<LandmarkTruth> landmarks;
+  std::vector<std::vector<PoseXYT>> poses;
+};
+
+/// metrics.json: {"scenario", "robots", "<method>": {total_ms, iterations, final_cost,
+/// landmark_error_aligned, status, ...}}. Returns false on an I/O error.
+bool writeMetricsJson(const std::string& path, const std::string& scenario_dir, const Scenario& scenario,
+                      const std::vector<MethodOutcome>& outcomes);
+
+/// Lines `LANDMARK l x y`.
+bool writeMapFile(const std::string& path, const std::vector<LandmarkTruth>& landmarks);
+
+/// Truth and estimated landmarks and trajectories, one colour per robot, legend and scale bar.
+bool writeReportSvg(const std::string& path, const Scenario& scenario, const std::vector<MethodOutcome>& outcomes);
+
+}  // namespace ddfsam::sim::cli

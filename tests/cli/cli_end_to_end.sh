@@ -1,0 +1,62 @@
+#!/usr/bin/env bash
+# End-to-end checks of the ddfsam_sim command line (run by CTest): every command's --help, a
+# generate + run round trip with the files and metrics.json keys users' scripts rely on, and bad
+# input that must exit 2 with a message naming the file and line.
+#   tests/cli/cli_end_to_end.sh PATH/TO/ddfsam_sim
+set -u
+sim=${1:?usage: cli_end_to_end.sh PATH/TO/ddfsam_sim}
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+failures=0
+check() {  # check DESCRIPTION EXPECTED_EXIT COMMAND...
+  local what=$1 want=$2
+  shift 2
+  "$@" >"$work/out" 2>"$work/err"
+  local got=$?
+  if [ "$got" -ne "$want" ]; then
+    echo "FAIL: $what: exit $got, expected $want"; sed 's/^/  | /' "$work/err" | head -5
+    failures=$((failures + 1))
+  fi
+}
+contains() {  # contains DESCRIPTION FILE TEXT
+  if ! grep -qF -- "$3" "$2"; then
+    echo "FAIL: $1: '$3' not in $(basename "$2")"; failures=$((failures + 1))
+  fi
+}
+
+for cmd in "" generate run import local; do
+  check "ddfsam_sim $cmd --help" 0 "$sim" $cmd --help
+done
+
+check "generate" 0 "$sim" generate --out "$work/sc" --robots 2 --poses 30 --landmarks 40 --field-half-size 25 --seed 3
+for f in robot_0.g2o robot_1.g2o truth.txt frames_init.txt; do
+  [ -s "$work/sc/$f" ] || { echo "FAIL: generate did not write $f"; failures=$((failures + 1)); }
+done
+check "generate again, same seed" 0 "$sim" generate --out "$work/sc2" --robots 2 --poses 30 --landmarks 40 --field-half-size 25 --seed 3
+cmp -s "$work/sc/robot_1.g2o" "$work/sc2/robot_1.g2o" || { echo "FAIL: same seed, different files"; failures=$((failures + 1)); }
+
+check "run naive" 0 "$sim" run --scenario "$work/sc" --out "$work/out1" --method naive
+for key in '"scenario"' '"robots": 2' '"naive"' '"total_ms"' '"iterations"' '"final_cost"' '"landmark_error_aligned"'; do
+  contains "metrics.json" "$work/out1/metrics.json" "$key"
+done
+grep -qE '^LANDMARK [0-9]+ ' "$work/out1/map_naive.txt" || { echo "FAIL: map_naive.txt has no LANDMARK lines"; failures=$((failures + 1)); }
+contains "report.svg" "$work/out1/report.svg" "<svg"
+check "run with Huber" 0 "$sim" run --scenario "$work/sc" --out "$work/out2" --method naive --robust huber:1.345
+
+# Bad input: exit 2, and say what is wrong.
+check "unknown command" 2 "$sim" frobnicate
+check "unknown option" 2 "$sim" run --scenario "$work/sc" --out "$work/o" --bogus 1
+check "run without --out" 2 "$sim" run --scenario "$work/sc"
+check "bad --robust" 2 "$sim" run --scenario "$work/sc" --out "$work/o" --robust huber:-1
+check "bad --method" 2 "$sim" run --scenario "$work/sc" --out "$work/o" --method magic
+check "generate bad number" 2 "$sim" generate --out "$work/x" --poses many
+check "missing scenario dir" 2 "$sim" run --scenario "$work/nowhere" --out "$work/o"
+cp -r "$work/sc" "$work/bad"
+printf 'EDGE_SE2 0 1 1.0 0.0\n' >>"$work/bad/robot_1.g2o"
+check "malformed scenario line" 2 "$sim" run --scenario "$work/bad" --out "$work/o"
+contains "malformed line message" "$work/err" "robot_1.g2o:"
+check "import unknown format" 2 "$sim" import gpx "$work/sc" --out "$work/o"
+check "import missing folder" 2 "$sim" import mrclam "$work/nowhere" --out "$work/o"
+
+if [ "$failures" -eq 0 ]; then echo "cli_end_to_end: all checks passed"; else echo "cli_end_to_end: $failures failed"; fi
+[ "$failures" -eq 0 ]
