@@ -262,6 +262,7 @@ NaiveResult solveNaive(const Scenario& scenario, const NaiveOptions& options) {
   if (st != Status::kOk) return fail(st, "building the naive problem failed");
   // The solver's workspace depends on fill; start generous and grow on kOutOfMemory.
   std::size_t workspace = std::size_t(16) << 20;
+  bool linearized = true;  // by the ordering step above
   while (true) {
     std::vector<unsigned char> qr_buffer;
     linear::SparseQrCapacity qr_cap;
@@ -275,7 +276,8 @@ NaiveResult solveNaive(const Scenario& scenario, const NaiveOptions& options) {
     if (st != Status::kOk) return fail(st, "solver init failed");
     const auto saved_poses = problem.poses;
     const auto saved_points = problem.points;
-    result.summary = nonlinear::optimizeLm(problem, options.lm, system, ordering, solver, ws);
+    result.summary = nonlinear::optimizeLm(problem, options.lm, system, ordering, solver, ws, linearized);
+    linearized = false;  // a retry after kOutOfMemory starts from the restored estimate
     result.solver_high_water_bytes = solver.workspaceHighWater();
     if (result.summary.status != Status::kOutOfMemory || workspace > (std::size_t(1) << 31)) break;
     problem.poses = saved_poses;

@@ -243,6 +243,7 @@ Status SparseQr::factorize(const LinearSystem& system, const Ordering& ordering,
     int* row_end = lead + stack_rows;
     int* pivot_of_column = row_end + width;
     int* column_map = pivot_of_column + width;  // the current block's columns -> stack columns
+    bool block_is_contiguous = false;           // ... and whether they are consecutive there
     for (std::size_t i = 0; i < static_cast<std::size_t>(stack_rows) * width; ++i) M[i] = 0;
     const std::size_t in_use = bottom_ + reserved_out + (workspace_bytes_ - stack_offset);
     if (in_use > high_water_) high_water_ = in_use;
@@ -276,6 +277,9 @@ Status SparseQr::factorize(const LinearSystem& system, const Ordering& ordering,
           for (std::uint32_t j = 0; j < d; ++j) column_map[fc + j] = column_[block.keys[k]] + static_cast<int>(j);
           fc += d;
         }
+        block_is_contiguous = true;
+        for (std::uint32_t c = 1; c < block.cols && block_is_contiguous; ++c)
+          block_is_contiguous = column_map[c] == column_map[c - 1] + 1;
         for (std::uint32_t r = 0; r < block.rows; ++r) visit(&block, r);
       }
     };
@@ -297,7 +301,16 @@ Status SparseQr::factorize(const LinearSystem& system, const Ordering& ordering,
         return;
       }
       const Scalar* row = block->data + static_cast<std::size_t>(r) * (block->cols + 1);
-      for (std::uint32_t c = 0; c < block->cols; ++c) dst[column_map[c]] = row[c];
+      // A pending factor's row is zero before its lead (and the stack is zeroed already); when
+      // its columns land side by side in the stack, the row is one contiguous copy.
+      const std::uint32_t first = block->leads != nullptr ? block->leads[r] : 0;
+      if (first < block->cols) {
+        if (block_is_contiguous) {
+          std::memcpy(dst + column_map[first], row + first, sizeof(Scalar) * (block->cols - first));
+        } else {
+          for (std::uint32_t c = first; c < block->cols; ++c) dst[column_map[c]] = row[c];
+        }
+      }
       dst[n] = row[block->cols];
     };
     if (staircase) {

@@ -202,7 +202,7 @@ nonlinear::LmSummary LocalMap::optimize(const nonlinear::LmParams& params) {
   if (summary.status == Status::kOk) summary.status = minimum_degree_.compute(system_, {}, &ordering_);
   if (summary.status != Status::kOk) return summary;
   LocalProblem problem(*this);
-  return nonlinear::optimizeLm(problem, params, system_, ordering_, solver_, lm_workspace_);
+  return nonlinear::optimizeLm(problem, params, system_, ordering_, solver_, lm_workspace_, /*system_is_linearized=*/true);
 }
 
 Status LocalMap::condense(std::uint16_t robot_id, std::uint64_t timestamp, condensed::CondensedGraph* out) {

@@ -58,10 +58,14 @@ constexpr std::int32_t kQ16MaxDiag = std::int32_t(1) << kQ16DiagBits;
 constexpr std::int32_t kQ16MaxMagnitude = std::int32_t(1) << kQ16MantissaBits;
 constexpr int kMaxVarintBytes = 4;  // zigzag(|k| <= 2^23) < 2^25 needs at most 4 x 7 bits
 
-// Deflation search: start from the bound at delta = 0, then retry with a slightly larger delta
-// until the bound at that delta passes (the rounding pattern, hence E, changes with delta).
+// Deflation search. The rounding error E, hence its bound, changes with delta (the values being
+// rounded are R / (1 + delta)), so a delta is accepted only after the bound at that very delta
+// passes. Start from the bound at delta = 0; grow while the check fails; once one passes, try
+// (at most kMaxRefinements times) a smaller delta just above the bound it measured.
 constexpr int kMaxDeflationRounds = 16;
+constexpr int kMaxRefinements = 3;
 constexpr Scalar kDeflationGrowth = Scalar(1.125);
+constexpr Scalar kRefineMargin = Scalar(1.03125);
 
 bool validPrecision(Precision p) {
   return p == Precision::kFloat32 || p == Precision::kFloat16 || p == Precision::kQuant16;
@@ -437,22 +441,38 @@ Status chooseDeflation(const Encoder& enc, Scalar* y, Scalar* delta_out, Scalar*
   if (!(c < Scalar(0.25))) return Status::kSingular;  // the bound itself would be unreliable
 
   Scalar delta = 0;
+  bool found = false;
+  Scalar failed = 0;  // the largest refinement candidate that failed (0: none yet)
+  int refinements = 0;
   for (int round = 0; round < kMaxDeflationRounds; ++round) {
     const Scalar s = Scalar(1) / (Scalar(1) + delta);
     Scalar eta = 0;
     DDF_TRY(enc.errorNorm(s, y, &eta));
     const Scalar bound = eta * (Scalar(1) + 2 * c) + u * kappa;
-    if (!(bound < Scalar(0.5))) return Status::kSingular;
-    if (bound <= Scalar(1) - s) {
+    if (!found && !(bound < Scalar(0.5))) return Status::kSingular;
+    const Scalar need = bound / (Scalar(1) - bound);
+    const bool safe = bound < Scalar(0.5) && bound <= Scalar(1) - s;  // s + bound <= 1
+    if (!found && !safe) {
+      delta = (need > delta ? need : delta) * kDeflationGrowth;
+      continue;
+    }
+    if (safe) {
+      found = true;
       *delta_out = delta;
       *scale_out = s;
       *bound_out = bound;
-      return Status::kOk;
+    } else {
+      failed = delta;
     }
-    const Scalar need = bound / (Scalar(1) - bound);
-    delta = (need > delta ? need : delta) * kDeflationGrowth;
+    if (refinements == kMaxRefinements) break;
+    ++refinements;
+    // Next candidate below the best safe delta: just above what it measured, or halfway to a
+    // candidate that failed.
+    const Scalar best = *delta_out;
+    delta = failed > 0 ? (failed + best) / 2 : need * kRefineMargin;
+    if (!(delta < best / kRefineMargin)) break;  // not worth another pass
   }
-  return Status::kNotConverged;
+  return found ? Status::kOk : Status::kNotConverged;
 }
 
 // ------------------------------------------------------------------------------------------------

@@ -84,9 +84,12 @@ void jacobianColumnSquares(const linear::LinearSystem& system, Scalar* out);
 /// ||b||^2 over all factors: twice the linear model's cost at a zero step.
 Scalar rhsSquaredNorm(const linear::LinearSystem& system);
 
+/// `system_is_linearized`: the caller has just linearized `problem` into `system` at its current
+/// estimate (e.g. to compute the ordering), so the first iteration reuses it.
 template <typename Problem>
 LmSummary optimizeLm(Problem& problem, const LmParams& params, linear::LinearSystem& system,
-                     const linear::Ordering& ordering, linear::SparseQr& solver, LmWorkspace& ws) {
+                     const linear::Ordering& ordering, linear::SparseQr& solver, LmWorkspace& ws,
+                     bool system_is_linearized = false) {
   LmSummary summary;
   Scalar cost = problem.cost();
   summary.initial_cost = summary.final_cost = cost;
@@ -114,7 +117,8 @@ LmSummary optimizeLm(Problem& problem, const LmParams& params, linear::LinearSys
         summary.status = Status::kNotConverged;
         break;
       }
-      const Status st = problem.linearize(system);
+      const Status st = system_is_linearized ? Status::kOk : problem.linearize(system);
+      system_is_linearized = false;
       if (st != Status::kOk) {
         summary.status = st;
         summary.termination = LmTermination::kLinearSolveFailed;
