@@ -2,40 +2,18 @@
 
 #include <cmath>
 
+#include "ddfsam_sim/pose_math.hpp"
 #include "ddfsam_sim/random.hpp"
 
 namespace ddfsam::sim {
-
-namespace {
-
-constexpr double kPi = 3.14159265358979323846;
-
-double wrap(double a) {
-  a = std::fmod(a + kPi, 2 * kPi);
-  if (a < 0) a += 2 * kPi;
-  return a - kPi;
-}
-
-PoseXYT between(const PoseXYT& a, const PoseXYT& b) {
-  const double c = std::cos(a.theta), s = std::sin(a.theta);
-  const double dx = b.x - a.x, dy = b.y - a.y;
-  return PoseXYT{c * dx + s * dy, -s * dx + c * dy, wrap(b.theta - a.theta)};
-}
-
-PoseXYT compose(const PoseXYT& a, const PoseXYT& b) {
-  const double c = std::cos(a.theta), s = std::sin(a.theta);
-  return PoseXYT{a.x + c * b.x - s * b.y, a.y + s * b.x + c * b.y, wrap(a.theta + b.theta)};
-}
-
-}  // namespace
 
 CircleScenario generateCircleScenario(const CircleScenarioParams& p) {
   CircleScenario out;
   Random rng(p.seed);
   // Circle centred at (0, radius): pose 0 at the origin heading +x, driving counter-clockwise.
   for (int k = 0; k < p.poses; ++k) {
-    const double phi = 2 * kPi * k / p.poses_per_loop;
-    out.truth_poses.push_back(PoseXYT{p.radius * std::sin(phi), p.radius * (1 - std::cos(phi)), wrap(phi)});
+    const double phi = 2 * kPiDouble * k / p.poses_per_loop;
+    out.truth_poses.push_back(PoseXYT{p.radius * std::sin(phi), p.radius * (1 - std::cos(phi)), wrapAngle(phi)});
   }
   for (int j = 0; j < p.landmarks; ++j) {
     LandmarkTruth l;
@@ -71,7 +49,7 @@ CircleScenario generateCircleScenario(const CircleScenarioParams& p) {
       BearingRangeMeasurement m;
       m.pose = k;
       m.landmark = l.id;
-      m.bearing = wrap(std::atan2(qy, qx) + noise * rng.normal(p.sigma_bearing));
+      m.bearing = wrapAngle(std::atan2(qy, qx) + noise * rng.normal(p.sigma_bearing));
       m.range = range + noise * rng.normal(p.sigma_range);
       m.sigma_bearing = p.sigma_bearing;
       m.sigma_range = p.sigma_range;

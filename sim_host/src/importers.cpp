@@ -1,6 +1,7 @@
 // Real-data importers (MRCLAM, Victoria Park) into the Scenario model. See importers.hpp for the
 // conventions and ../shared/data/README.md for the formats and their pitfalls.
 #include "ddfsam_sim/importers.hpp"
+#include "ddfsam_sim/pose_math.hpp"
 
 #include <algorithm>
 #include <cerrno>
@@ -48,25 +49,6 @@ constexpr double kMrclamVarThetaPerM = 0;        // rad^2 / m
 constexpr int kMrclamRobotSubjects = 5;
 // Timestamps closer than this are one instant (the files have millisecond resolution).
 constexpr double kSameTime = 1e-6;
-constexpr double kPi = 3.14159265358979323846;
-
-double wrap(double a) {
-  if (!std::isfinite(a)) return a;
-  a = std::fmod(a + kPi, 2 * kPi);
-  if (a < 0) a += 2 * kPi;
-  return a - kPi;
-}
-
-PoseXYT compose(const PoseXYT& a, const PoseXYT& b) {
-  const double c = std::cos(a.theta), s = std::sin(a.theta);
-  return PoseXYT{a.x + c * b.x - s * b.y, a.y + s * b.x + c * b.y, wrap(a.theta + b.theta)};
-}
-
-PoseXYT inverse(const PoseXYT& a) {
-  const double c = std::cos(a.theta), s = std::sin(a.theta);
-  return PoseXYT{-c * a.x - s * a.y, s * a.x - c * a.y, wrap(-a.theta)};
-}
-
 // --- text input ------------------------------------------------------------------------------
 
 bool readWholeFile(const std::string& path, std::string* text, std::string* error) {
@@ -254,7 +236,7 @@ class CommandIntegrator {
       t = seg_end;
       if (cursor_ < cmds_.size() && cmds_[cursor_].t <= t) ++cursor_;
     }
-    d.theta = wrap(d.theta);
+    d.theta = wrapAngle(d.theta);
     *delta = d;
     *distance = dist;
     *rotation = rot;
@@ -283,7 +265,7 @@ bool interpolate(const std::vector<GtSample>& gt, double t, PoseXYT* out) {
   const double u = (t - a.t) / (b.t - a.t);
   out->x = a.p.x + u * (b.p.x - a.p.x);
   out->y = a.p.y + u * (b.p.y - a.p.y);
-  out->theta = wrap(a.p.theta + u * wrap(b.p.theta - a.p.theta));
+  out->theta = wrapAngle(a.p.theta + u * wrapAngle(b.p.theta - a.p.theta));
   return true;
 }
 
@@ -415,7 +397,7 @@ bool importMrclam(const std::string& src_dir, const MrclamOptions& options, Scen
     if (fileExists(gtp)) {
       r.clear();
       if (!readTable(gtp, gtp, 4, gt_int, &r, error)) return false;
-      for (const Row& x : r) f.gt.push_back(GtSample{x.v[0], PoseXYT{x.v[1], x.v[2], wrap(x.v[3])}});
+      for (const Row& x : r) f.gt.push_back(GtSample{x.v[0], PoseXYT{x.v[1], x.v[2], wrapAngle(x.v[3])}});
       std::stable_sort(f.gt.begin(), f.gt.end(), [](const GtSample& a, const GtSample& b) { return a.t < b.t; });
       f.has_gt = !f.gt.empty();
     }
@@ -481,7 +463,7 @@ bool importMrclam(const std::string& src_dir, const MrclamOptions& options, Scen
         ++st.nonpositive_ranges_skipped;
         continue;
       }
-      kept.push_back(KeptSighting{t, it->second, r.v[2], wrap(r.v[3])});
+      kept.push_back(KeptSighting{t, it->second, r.v[2], wrapAngle(r.v[3])});
     }
     std::stable_sort(kept.begin(), kept.end(), [](const KeptSighting& a, const KeptSighting& b) { return a.t < b.t; });
 
@@ -715,7 +697,7 @@ bool importVictoria(const std::string& file, int robots, Scenario* out, std::str
       VicOdometry o;
       o.i = a;
       o.j = b;
-      o.delta = PoseXYT{v[0], v[1], wrap(v[2])};
+      o.delta = PoseXYT{v[0], v[1], wrapAngle(v[2])};
       // Upper triangle of the covariance: cxx cxy cxt cyy cyt ctt.
       const double cov[3][3] = {{v[3], v[4], v[5]}, {v[4], v[6], v[7]}, {v[5], v[7], v[8]}};
       if (!invertSpd3(cov, o.info)) {

@@ -1,39 +1,10 @@
 #include <cmath>
 
+#include "ddfsam_sim/pose_math.hpp"
 #include "ddfsam_sim/random.hpp"
 #include "ddfsam_sim/scenario.hpp"
 
 namespace ddfsam::sim {
-
-namespace {
-
-constexpr double kPi = 3.14159265358979323846;
-
-double wrap(double a) {
-  a = std::fmod(a + kPi, 2 * kPi);
-  if (a < 0) a += 2 * kPi;
-  return a - kPi;
-}
-
-PoseXYT compose(const PoseXYT& a, const PoseXYT& b) {
-  const double c = std::cos(a.theta), s = std::sin(a.theta);
-  return PoseXYT{a.x + c * b.x - s * b.y, a.y + s * b.x + c * b.y, wrap(a.theta + b.theta)};
-}
-
-PoseXYT inverse(const PoseXYT& a) {
-  const double c = std::cos(a.theta), s = std::sin(a.theta);
-  return PoseXYT{-c * a.x - s * a.y, s * a.x - c * a.y, wrap(-a.theta)};
-}
-
-PoseXYT between(const PoseXYT& a, const PoseXYT& b) { return compose(inverse(a), b); }
-
-void pointTo(const PoseXYT& frame, double x, double y, double* qx, double* qy) {
-  const double c = std::cos(frame.theta), s = std::sin(frame.theta);
-  *qx = c * (x - frame.x) + s * (y - frame.y);
-  *qy = -s * (x - frame.x) + c * (y - frame.y);
-}
-
-}  // namespace
 
 Scenario generateTeamScenario(const TeamScenarioParams& p) {
   Scenario out;
@@ -51,16 +22,16 @@ Scenario generateTeamScenario(const TeamScenarioParams& p) {
   // Circle centres on a ring sized so that neighbouring circles are one sensing reach apart:
   // chord = radius + max_range, so what one robot sees at its outer edge the next sees too.
   const double chord = p.radius + p.max_range;
-  const double ring = p.robots > 1 ? chord / (2 * std::sin(kPi / p.robots)) : 0.0;
+  const double ring = p.robots > 1 ? chord / (2 * std::sin(kPiDouble / p.robots)) : 0.0;
   std::vector<std::vector<PoseXYT>> field_poses(p.robots);
   for (int r = 0; r < p.robots; ++r) {
-    const double phi = 2 * kPi * r / p.robots;
+    const double phi = 2 * kPiDouble * r / p.robots;
     const double cx = ring * std::cos(phi), cy = ring * std::sin(phi);
     // Start on the circle's point nearest the field centre, heading counter-clockwise.
-    const double start = phi + kPi;
+    const double start = phi + kPiDouble;
     for (int k = 0; k < p.poses; ++k) {
-      const double a = start + 2 * kPi * k / p.poses_per_loop;
-      field_poses[r].push_back(PoseXYT{cx + p.radius * std::cos(a), cy + p.radius * std::sin(a), wrap(a + kPi / 2)});
+      const double a = start + 2 * kPiDouble * k / p.poses_per_loop;
+      field_poses[r].push_back(PoseXYT{cx + p.radius * std::cos(a), cy + p.radius * std::sin(a), wrapAngle(a + kPiDouble / 2)});
     }
   }
   const PoseXYT world_to_r0 = inverse(field_poses[0][0]);
@@ -90,7 +61,7 @@ Scenario generateTeamScenario(const TeamScenarioParams& p) {
     for (int k = 0; k < p.poses; ++k) {
       for (const LandmarkTruth& l : field_landmarks) {
         double qx, qy;
-        pointTo(truth[k], l.x, l.y, &qx, &qy);
+        pointInFrame(truth[k], l.x, l.y, &qx, &qy);
         const double range = std::sqrt(qx * qx + qy * qy);
         if (range > p.max_range || range < 1e-3) continue;
         BearingRangeMeasurement m;
@@ -101,10 +72,10 @@ Scenario generateTeamScenario(const TeamScenarioParams& p) {
         // Draw the noise first so that the outlier decision does not shift the stream.
         const double nb = noise * rng.normal(p.sigma_bearing), nr = noise * rng.normal(p.sigma_range);
         if (p.outlier_rate > 0 && rng.uniform() < p.outlier_rate) {
-          m.bearing = rng.uniform(-kPi, kPi);
+          m.bearing = rng.uniform(-kPiDouble, kPiDouble);
           m.range = rng.uniform(0.1, p.max_range);
         } else {
-          m.bearing = wrap(std::atan2(qy, qx) + nb);
+          m.bearing = wrapAngle(std::atan2(qy, qx) + nb);
           m.range = range + nr;
         }
         robot.measurements.push_back(m);
@@ -128,7 +99,7 @@ Scenario generateTeamScenario(const TeamScenarioParams& p) {
   }
   for (const LandmarkTruth& l : field_landmarks) {
     double qx, qy;
-    pointTo(field_poses[0][0], l.x, l.y, &qx, &qy);
+    pointInFrame(field_poses[0][0], l.x, l.y, &qx, &qy);
     out.truth.landmarks.push_back(LandmarkTruth{l.id, qx, qy});
   }
   return out;
