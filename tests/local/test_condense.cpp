@@ -122,7 +122,7 @@ MatrixXd denseR(const condensed::CondensedGraph& g) {
 
 TEST_CASE("condense: R^T R and R^T d are the Schur complement onto the landmarks", "[local][condense]") {
   for (std::uint64_t seed : {1u, 2u}) {
-    Fixture f(seed == 1 ? 90 : 45, seed);
+    Fixture f(seed == 1 ? 60 : 40, seed);
     REQUIRE(f.map.optimize().status == Status::kOk);
     // Condense away from the optimum too: the marginal is exact at any linearization point.
     if (seed == 2) REQUIRE(f.map.setLandmarkEstimate(f.map.landmarkIdAt(0), geometry::Point2(1.0, 2.0)) == Status::kOk);

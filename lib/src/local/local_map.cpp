@@ -1,5 +1,6 @@
 #include "ddfsam/local/local_map.hpp"
 
+#include "ddfsam/core/assert.hpp"
 #include "ddfsam/factors/noise.hpp"
 #include "ddfsam/nonlinear/factor_linearization.hpp"
 
@@ -10,6 +11,19 @@ using geometry::Pose2;
 
 namespace {
 
+constexpr std::uint32_t kNoBlock = 0xFFFFFFFFu;
+
+// Landmarks the marginal prior may cover (0 without a sliding window).
+std::uint32_t priorLandmarks(const Config& c) {
+  if (!c.sliding_window) return 0;
+  return (c.max_prior_landmarks == 0 || c.max_prior_landmarks > c.max_landmarks) ? c.max_landmarks
+                                                                                  : c.max_prior_landmarks;
+}
+
+std::uint32_t priorDim(const Config& c) { return 3 + 2 * priorLandmarks(c); }
+
+// The window's factors (anchor, odometry, measurements) and, with a sliding window, the prior.
+// The marginalization system (the factors on the oldest pose) is a subset of these, so it fits.
 linear::LinearSystemCapacity systemCapacity(const Config& c) {
   linear::LinearSystemCapacity cap;
   const std::uint32_t odometry = c.max_poses > 0 ? c.max_poses - 1 : 0;
@@ -17,10 +31,39 @@ linear::LinearSystemCapacity systemCapacity(const Config& c) {
   cap.max_factors = 1 + odometry + c.max_measurements;
   cap.max_keys = 1 + 2 * odometry + 2 * c.max_measurements;
   cap.max_scalars = 3 * 4 + static_cast<std::size_t>(odometry) * 3 * 7 + static_cast<std::size_t>(c.max_measurements) * 2 * 6;
+  if (c.sliding_window) {
+    const std::size_t n = priorDim(c);
+    cap.max_factors += 1;
+    cap.max_keys += 1 + priorLandmarks(c);
+    cap.max_scalars += n * (n + 1);
+  }
   return cap;
 }
 
 std::uint32_t totalDim(const Config& c) { return 3 * c.max_poses + 2 * c.max_landmarks; }
+
+// The tallest factor: 3 rows (anchor, odometry) or the prior's.
+std::uint32_t maxFactorRows(const Config& c) { return c.sliding_window && priorDim(c) > 3 ? priorDim(c) : 3; }
+
+// Copies the rows of a conditional R_v x_v + S x_S = d into a dense upper-triangular matrix:
+// `columnOf(key)` is the first column of a variable's block, `put(row, col, value)` and
+// `putRhs(row, value)` write. Shared by condense (landmarks) and the marginalization (prior).
+template <typename ColumnOf, typename Put, typename PutRhs>
+void copyConditional(const linear::ConditionalView& cond, const linear::LinearSystem& system, ColumnOf columnOf,
+                     Put put, PutRhs putRhs) {
+  const std::uint32_t first = columnOf(cond.keys[0]);
+  for (std::uint32_t r = 0; r < cond.rows; ++r) {
+    const std::uint32_t row = first + r;
+    putRhs(row, cond.rhs(r));
+    for (std::uint32_t c = r; c < cond.rows; ++c) put(row, first + c, cond.at(r, c));
+    for (std::uint32_t key = 1, col = cond.rows; key < cond.num_keys; ++key) {
+      const std::uint32_t base = columnOf(cond.keys[key]);
+      const std::uint32_t dim = system.dim(cond.keys[key]);
+      for (std::uint32_t c = 0; c < dim; ++c) put(row, base + c, cond.at(r, col + c));
+      col += dim;
+    }
+  }
+}
 
 }  // namespace
 
@@ -31,7 +74,7 @@ class LocalProblem {
   Status linearize(linear::LinearSystem& system) { return map_.linearize(system); }
   Scalar cost() const { return map_.costAt(map_.poses_, map_.landmarks_); }
   Status evaluateCandidate(const Scalar* delta, Scalar* cost) {
-    for (std::uint32_t i = 0; i < map_.num_poses_; ++i) {
+    for (std::uint32_t i = 0; i < map_.num_poses_; ++i) {  // window positions
       const Scalar* d = delta + map_.system_.offset(map_.pose_variable_[i]);
       map_.candidate_poses_[i] = map_.poses_[i].retract(Vec3(d[0], d[1], d[2]));
     }
@@ -78,13 +121,21 @@ Status LocalMap::layOut(Arena& arena, const Config& config) {
   qr_cap.max_factors = sys_cap.max_factors;
   qr_cap.workspace_bytes = config.solver_workspace_bytes != 0
                                ? config.solver_workspace_bytes
-                               : linear::SparseQr::denseWorkspaceBound(totalDim(config), 3);
+                               : linear::SparseQr::denseWorkspaceBound(totalDim(config), maxFactorRows(config));
   DDF_TRY(index_.init(arena, config.max_landmarks));
   DDF_TRY(system_.init(arena, sys_cap));
   DDF_TRY(ordering_.init(arena, nv));
   DDF_TRY(minimum_degree_.init(arena, nv));
   DDF_TRY(solver_.init(arena, qr_cap));
   DDF_TRY(lm_workspace_.init(arena, totalDim(config)));
+  if (config.sliding_window) {  // after everything else: batch mode's layout is unchanged
+    const std::uint32_t pl = priorLandmarks(config);
+    DDF_TRY(prior_.init(arena, pl));
+    marg_slots_ = arena.allocate<std::uint32_t>(pl);
+    marg_local_ = arena.allocate<std::uint32_t>(config.max_landmarks);
+    marg_dims_ = arena.allocate<std::uint8_t>(2 + static_cast<std::size_t>(pl));
+    prior_keys_ = arena.allocate<linear::VarIndex>(1 + static_cast<std::size_t>(pl));
+  }
   if (!arena.counting() && arena.failed()) return Status::kOutOfMemory;
   return Status::kOk;
 }
@@ -99,6 +150,7 @@ std::size_t LocalMap::requiredBytes(const Config& config) {
 Status LocalMap::init(const Config& config, void* buffer, std::size_t bytes, const AnchorSigmas& anchor) {
   initialized_ = false;
   if (buffer == nullptr || config.max_poses == 0 || config.max_landmarks > 0xFFFEu) return Status::kInvalidArgument;
+  if (config.sliding_window && config.max_poses < 2) return Status::kInvalidArgument;  // nothing to slide to
   Mat3 sqrt_info;
   DDF_TRY(factors::sqrtInformationFromSigmas(Vec3(anchor.x, anchor.y, anchor.theta), &sqrt_info));
   Arena arena(buffer, bytes);
@@ -115,6 +167,9 @@ Status LocalMap::init(const Config& config, void* buffer, std::size_t bytes, con
   variable_item_[num_variables_] = 0;
   variable_dims_[num_variables_++] = 3;
   num_poses_ = 1;
+  first_pose_ = 0;
+  prior_.clear();
+  marginalized_cost_ = 0;
   condense_sequence_ = 0;
   initialized_ = true;
   return Status::kOk;
@@ -126,12 +181,18 @@ Result<PoseIndex> LocalMap::addPose(const Pose2& odometry, const Mat3& informati
   Mat3 sqrt_info;
   const Status st = factors::sqrtInformation3(information, &sqrt_info);
   if (st != Status::kOk) return st;
-  if (num_poses_ == config_.max_poses) return Status::kCapacityExceeded;
-  const PoseIndex index = num_poses_;
-  odometry_[index - 1].measured = odometry;
-  odometry_[index - 1].sqrt_information = sqrt_info;
-  poses_[index] = poses_[index - 1].compose(odometry);
-  pose_variable_[index] = num_variables_;
+  if (first_pose_ + num_poses_ == 0xFFFFFFFFu) return Status::kCapacityExceeded;  // PoseIndex would wrap
+  if (num_poses_ == config_.max_poses) {
+    if (!config_.sliding_window) return Status::kCapacityExceeded;
+    const Status marg = marginalizeOldest();  // all or nothing
+    if (marg != Status::kOk) return marg;
+  }
+  const std::uint32_t w = num_poses_;  // window position of the new pose
+  const PoseIndex index = first_pose_ + w;
+  odometry_[w - 1].measured = odometry;
+  odometry_[w - 1].sqrt_information = sqrt_info;
+  poses_[w] = poses_[w - 1].compose(odometry);
+  pose_variable_[w] = num_variables_;
   variable_item_[num_variables_] = index;
   variable_dims_[num_variables_++] = 3;
   ++num_poses_;
@@ -144,7 +205,7 @@ Status LocalMap::addBearingRange(PoseIndex pose, LandmarkId id, Scalar bearing, 
   factors::BearingRange factor;
   DDF_TRY(factors::BearingRange::make(bearing, range, sigma_bearing, sigma_range, &factor));
   if (!(range > 0)) return Status::kDegenerate;  // a zero range has no bearing
-  if (pose >= num_poses_) return Status::kNotFound;
+  if (pose < first_pose_ || pose - first_pose_ >= num_poses_) return Status::kNotFound;
   if (num_measurements_ == config_.max_measurements) return Status::kCapacityExceeded;
   std::uint32_t slot = index_.find(id);
   if (slot == LandmarkIndex::kAbsent) {
@@ -152,7 +213,7 @@ Status LocalMap::addBearingRange(PoseIndex pose, LandmarkId id, Scalar bearing, 
     slot = num_landmarks_;
     DDF_TRY(index_.insert(id, slot));
     landmark_ids_[slot] = id;
-    landmarks_[slot] = factor.landmarkFrom(poses_[pose]);
+    landmarks_[slot] = factor.landmarkFrom(poses_[pose - first_pose_]);
     landmark_variable_[slot] = num_variables_;
     variable_item_[num_variables_] = slot;
     variable_dims_[num_variables_++] = 2;
@@ -162,29 +223,128 @@ Status LocalMap::addBearingRange(PoseIndex pose, LandmarkId id, Scalar bearing, 
   return Status::kOk;
 }
 
-Status LocalMap::linearize(linear::LinearSystem& system) const {
-  system.clearFactors();
-  DDF_TRY(nonlinear::addPriorPose2(system, pose_variable_[0], anchor_, poses_[0]));
-  for (PoseIndex p = 1; p < num_poses_; ++p)
-    DDF_TRY(nonlinear::addBetweenPose2(system, pose_variable_[p - 1], pose_variable_[p], odometry_[p - 1],
-                                       poses_[p - 1], poses_[p]));
+// Marginalizes the oldest pose (window position 0) into the prior. The factors that touch it (the
+// anchor while it is pose 0, the odometry to the next pose, its bearing-range measurements and the
+// current prior) are linearized at the current estimate into a small system over
+//   variable 0: the oldest pose, 1: the next pose, 2 + j: the new prior's j-th landmark,
+// and eliminated in that order without damping. The conditionals of variables 1.. are a square
+// root of the Gaussian marginal on the rest (the same partial elimination as condense), which
+// becomes the new prior, its linearization point frozen at the current estimate. Everything that
+// can fail happens before the first write, so a failure leaves the map unchanged.
+Status LocalMap::marginalizeOldest() {
+  const PoseIndex oldest = first_pose_;
+  DDF_ASSERT(num_poses_ >= 2);
+  // 1. The new prior's landmarks: the current prior's, in order, then the new ones the oldest pose sees.
+  for (std::uint32_t k = 0; k < num_landmarks_; ++k) marg_local_[k] = kNoBlock;
+  std::uint32_t nl = 0;
+  if (prior_.active()) {
+    for (std::uint32_t j = 0; j < prior_.numLandmarks(); ++j) {
+      marg_local_[prior_.landmarkSlot(j)] = nl;
+      marg_slots_[nl++] = prior_.landmarkSlot(j);
+    }
+  }
   for (std::uint32_t m = 0; m < num_measurements_; ++m) {
     const Measurement& meas = measurements_[m];
-    DDF_TRY(nonlinear::addBearingRange(system, pose_variable_[meas.pose], landmark_variable_[meas.landmark],
-                                       meas.factor, robust_, poses_[meas.pose], landmarks_[meas.landmark]));
+    if (meas.pose != oldest || marg_local_[meas.landmark] != kNoBlock) continue;
+    if (nl == prior_.maxLandmarks()) return Status::kCapacityExceeded;
+    marg_local_[meas.landmark] = nl;
+    marg_slots_[nl++] = meas.landmark;
+  }
+
+  // 2. The small system, eliminated in natural order.
+  marg_dims_[0] = 3;
+  marg_dims_[1] = 3;
+  for (std::uint32_t j = 0; j < nl; ++j) marg_dims_[2 + j] = 2;
+  DDF_TRY(system_.setVariables(Span<const std::uint8_t>(marg_dims_, 2 + nl)));
+  if (oldest == 0) DDF_TRY(nonlinear::addPriorPose2(system_, 0, anchor_, poses_[0]));
+  DDF_TRY(nonlinear::addBetweenPose2(system_, 0, 1, odometry_[0], poses_[0], poses_[1]));
+  for (std::uint32_t m = 0; m < num_measurements_; ++m) {
+    const Measurement& meas = measurements_[m];
+    if (meas.pose != oldest) continue;
+    DDF_TRY(nonlinear::addBearingRange(system_, 0, 2 + marg_local_[meas.landmark], meas.factor, robust_, poses_[0],
+                                       landmarks_[meas.landmark]));
+  }
+  if (prior_.active()) {
+    DDF_ASSERT(prior_.pose() == oldest);
+    prior_keys_[0] = 0;
+    for (std::uint32_t j = 0; j < prior_.numLandmarks(); ++j) prior_keys_[1 + j] = 2 + j;  // its landmarks come first
+    linear::FactorView f;
+    DDF_TRY(system_.addFactor(Span<const linear::VarIndex>(prior_keys_, 1 + prior_.numLandmarks()), prior_.dim(), &f));
+    prior_.linearize(poses_[0], landmarks_, f);
+  }
+  DDF_TRY(ordering_.setNatural(2 + nl));
+  DDF_TRY(solver_.factorize(system_, ordering_, nullptr));
+
+  // 3. Commit (nothing below can fail). The old prior is in system_ already, so it can be
+  //    overwritten. Prior column of small-system variable v >= 1: its offset minus the oldest pose's 3.
+  prior_.reset(oldest + 1, poses_[1], nl);
+  for (std::uint32_t j = 0; j < nl; ++j) prior_.setLandmark(j, marg_slots_[j], landmarks_[marg_slots_[j]]);
+  for (linear::VarIndex v = 1; v < 2 + nl; ++v) {
+    copyConditional(
+        solver_.conditional(v), system_, [this](linear::VarIndex u) { return system_.offset(u) - 3; },
+        [this](std::uint32_t row, std::uint32_t col, Scalar value) { prior_.mutableR(row, col) = value; },
+        [this](std::uint32_t row, Scalar value) { prior_.mutableD(row) = value; });
+  }
+  marginalized_cost_ += Scalar(0.5) * solver_.residualSquaredNorm();
+
+  // Remove the pose: its variable (later ones renumber down, order kept), its window slot and
+  // odometry (shift by one: O(window)), its measurements (compacted, order kept).
+  const std::uint32_t v0 = pose_variable_[0];
+  for (std::uint32_t v = v0 + 1; v < num_variables_; ++v) {
+    variable_dims_[v - 1] = variable_dims_[v];
+    variable_item_[v - 1] = variable_item_[v];
+  }
+  --num_variables_;
+  for (std::uint32_t w = 1; w < num_poses_; ++w) {
+    poses_[w - 1] = poses_[w];
+    pose_variable_[w - 1] = pose_variable_[w] - (pose_variable_[w] > v0 ? 1 : 0);
+  }
+  for (std::uint32_t w = 1; w + 1 < num_poses_; ++w) odometry_[w - 1] = odometry_[w];
+  for (std::uint32_t k = 0; k < num_landmarks_; ++k)
+    if (landmark_variable_[k] > v0) --landmark_variable_[k];
+  std::uint32_t kept = 0;
+  for (std::uint32_t m = 0; m < num_measurements_; ++m)
+    if (measurements_[m].pose != oldest) measurements_[kept++] = measurements_[m];
+  num_measurements_ = kept;
+  ++first_pose_;
+  --num_poses_;
+  return Status::kOk;
+}
+
+Status LocalMap::linearize(linear::LinearSystem& system) const {
+  system.clearFactors();
+  // The anchor holds the gauge until pose 0 is marginalized; then the prior does.
+  if (first_pose_ == 0) DDF_TRY(nonlinear::addPriorPose2(system, pose_variable_[0], anchor_, poses_[0]));
+  for (std::uint32_t w = 1; w < num_poses_; ++w)
+    DDF_TRY(nonlinear::addBetweenPose2(system, pose_variable_[w - 1], pose_variable_[w], odometry_[w - 1],
+                                       poses_[w - 1], poses_[w]));
+  for (std::uint32_t m = 0; m < num_measurements_; ++m) {
+    const Measurement& meas = measurements_[m];
+    const std::uint32_t w = meas.pose - first_pose_;
+    DDF_TRY(nonlinear::addBearingRange(system, pose_variable_[w], landmark_variable_[meas.landmark], meas.factor,
+                                       robust_, poses_[w], landmarks_[meas.landmark]));
+  }
+  if (prior_.active()) {
+    DDF_ASSERT(prior_.pose() == first_pose_);
+    prior_keys_[0] = pose_variable_[0];
+    for (std::uint32_t j = 0; j < prior_.numLandmarks(); ++j) prior_keys_[1 + j] = landmark_variable_[prior_.landmarkSlot(j)];
+    linear::FactorView f;
+    DDF_TRY(system.addFactor(Span<const linear::VarIndex>(prior_keys_, 1 + prior_.numLandmarks()), prior_.dim(), &f));
+    prior_.linearize(poses_[0], landmarks_, f);
   }
   return Status::kOk;
 }
 
 Scalar LocalMap::costAt(const Pose2* poses, const Point2* landmarks) const {
-  Scalar total = Scalar(0.5) * anchor_.evaluate(poses[0]).squaredNorm();
-  for (PoseIndex p = 1; p < num_poses_; ++p)
-    total += Scalar(0.5) * odometry_[p - 1].evaluate(poses[p - 1], poses[p]).squaredNorm();
+  Scalar total = first_pose_ == 0 ? Scalar(0.5) * anchor_.evaluate(poses[0]).squaredNorm() : Scalar(0);
+  for (std::uint32_t w = 1; w < num_poses_; ++w)
+    total += Scalar(0.5) * odometry_[w - 1].evaluate(poses[w - 1], poses[w]).squaredNorm();
   for (std::uint32_t m = 0; m < num_measurements_; ++m) {
     const Measurement& meas = measurements_[m];
     // NaN for a landmark on a pose: the optimizer rejects such a step.
-    total += nonlinear::bearingRangeCost(meas.factor, robust_, poses[meas.pose], landmarks[meas.landmark]);
+    total += nonlinear::bearingRangeCost(meas.factor, robust_, poses[meas.pose - first_pose_], landmarks[meas.landmark]);
   }
+  if (prior_.active()) total += prior_.cost(poses[0], landmarks);
   return total;
 }
 
@@ -239,17 +399,11 @@ Status LocalMap::condense(std::uint16_t robot_id, std::uint64_t timestamp, conde
     out->ids()[k] = landmark_ids_[slot];
     out->linearizationPoint()[2 * k] = landmarks_[slot].x;
     out->linearizationPoint()[2 * k + 1] = landmarks_[slot].y;
-    const linear::ConditionalView cond = solver_.conditional(landmark_variable_[slot]);
-    for (std::uint32_t r = 0; r < 2; ++r) {
-      const std::uint32_t row = 2 * k + r;
-      out->d()[row] = cond.rhs(r);
-      for (std::uint32_t c = r; c < 2; ++c) out->R(row, 2 * k + c) = cond.at(r, c);
-      for (std::uint32_t key = 1, col = 2; key < cond.num_keys; ++key, col += 2) {
-        const std::uint32_t rank = landmark_rank_[variable_item_[cond.keys[key]]];
-        out->R(row, 2 * rank) = cond.at(r, col);
-        out->R(row, 2 * rank + 1) = cond.at(r, col + 1);
-      }
-    }
+    copyConditional(
+        solver_.conditional(landmark_variable_[slot]), system_,
+        [this](linear::VarIndex v) { return 2 * landmark_rank_[variable_item_[v]]; },
+        [out](std::uint32_t row, std::uint32_t col, Scalar value) { out->R(row, col) = value; },
+        [out](std::uint32_t row, Scalar value) { out->d()[row] = value; });
   }
   out->robot_id = robot_id;
   out->sequence = ++condense_sequence_;
@@ -259,9 +413,9 @@ Status LocalMap::condense(std::uint16_t robot_id, std::uint64_t timestamp, conde
 
 Status LocalMap::setPoseEstimate(PoseIndex index, const Pose2& pose) {
   if (!initialized_) return Status::kNotInitialized;
-  if (index >= num_poses_) return Status::kNotFound;
+  if (index < first_pose_ || index - first_pose_ >= num_poses_) return Status::kNotFound;
   if (!isFinite(pose.x()) || !isFinite(pose.y()) || !isFinite(pose.theta())) return Status::kNonFinite;
-  poses_[index] = pose;
+  poses_[index - first_pose_] = pose;
   return Status::kOk;
 }
 
@@ -276,8 +430,8 @@ Status LocalMap::setLandmarkEstimate(LandmarkId id, const Point2& point) {
 
 Result<Pose2> LocalMap::pose(PoseIndex index) const {
   if (!initialized_) return Status::kNotInitialized;
-  if (index >= num_poses_) return Status::kNotFound;
-  return poses_[index];
+  if (index < first_pose_ || index - first_pose_ >= num_poses_) return Status::kNotFound;
+  return poses_[index - first_pose_];
 }
 
 Result<Point2> LocalMap::landmark(LandmarkId id) const {

@@ -21,6 +21,18 @@ struct Config {
   /// that holds any elimination order of the largest problem the other capacities allow (dense
   /// fill); measure the high-water mark on your data and set it lower on a small target.
   std::size_t solver_workspace_bytes = 0;
+  /// Window mode of the local map. false (batch, the default): addPose on a map that holds
+  /// max_poses poses returns kCapacityExceeded. true (sliding window): addPose first marginalizes
+  /// the oldest pose into a dense Gaussian prior on the next pose and the landmarks it touches,
+  /// so the map keeps accepting data with flat memory and per-update cost; the linearization
+  /// point of what was marginalized is frozen (docs/design.md, "Bounded local window"). Needs
+  /// max_poses >= 2; landmarks are never marginalized, so max_landmarks bounds the mission's.
+  bool sliding_window = false;
+  /// Sliding window only: landmarks the marginal prior may cover. It is dense, about
+  /// sizeof(Scalar) * (3 + 2 L)^2 bytes in the map and again in the linear system. 0 means
+  /// max_landmarks. A marginalization that would exceed it fails with kCapacityExceeded (addPose
+  /// then changes nothing).
+  std::uint32_t max_prior_landmarks = 0;
 };
 
 }  // namespace ddfsam

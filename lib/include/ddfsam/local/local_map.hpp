@@ -3,6 +3,13 @@
 // id, each initialized from its first observation; optimize() runs Levenberg-Marquardt with the
 // sparse Householder solver. All memory comes from the caller's buffer (requiredBytes(config)).
 // A call that fails returns its Status and leaves the map exactly as it was.
+//
+// Window modes (Config::sliding_window): in batch mode (default) the map holds every pose of the
+// mission and a full map refuses new poses (kCapacityExceeded). With a sliding window a full map
+// marginalizes its oldest pose into a dense prior (MarginalPrior) on the next pose and the
+// landmarks, then accepts the new pose. Pose indices stay global (the k-th pose ever added is
+// pose k); the map holds poses firstPose() .. firstPose() + numPoses() - 1, and a marginalized
+// pose is kNotFound everywhere.
 #pragma once
 
 #include <cstddef>
@@ -22,6 +29,7 @@
 #include "ddfsam/linear/ordering.hpp"
 #include "ddfsam/linear/sparse_qr.hpp"
 #include "ddfsam/local/landmark_index.hpp"
+#include "ddfsam/local/marginal_prior.hpp"
 #include "ddfsam/nonlinear/levenberg_marquardt.hpp"
 
 namespace ddfsam::local {
@@ -45,11 +53,15 @@ class LocalMap {
 
   /// Adds the next pose, `odometry` (previous^-1 * new, measured) after the last one, with a full
   /// 3x3 information matrix. The new pose is initialized by dead reckoning from the current
-  /// estimate of the last pose. Returns the new pose's index.
+  /// estimate of the last pose. Returns the new pose's index. On a full map: kCapacityExceeded in
+  /// batch mode; with a sliding window the oldest pose is marginalized first (which can fail with
+  /// kCapacityExceeded if the prior would cover more than max_prior_landmarks landmarks, or
+  /// kSingular / kDegenerate from the elimination; the map is then unchanged).
   Result<PoseIndex> addPose(const geometry::Pose2& odometry, const Mat3& information);
 
   /// Adds a bearing (radians, in the pose's frame) and range (metres, > 0) from pose `pose` to
   /// landmark `id`. A landmark seen for the first time is initialized from this observation.
+  /// kNotFound for a pose the map does not hold (never added, or marginalized).
   Status addBearingRange(PoseIndex pose, LandmarkId id, Scalar bearing, Scalar range,
                          Scalar sigma_bearing, Scalar sigma_range);
 
@@ -72,9 +84,15 @@ class LocalMap {
   /// The sequence number increases with every successful call. kCapacityExceeded if `out` holds
   /// fewer landmarks than the map, kSingular if some landmark is not determined by the data
   /// (e.g. seen from a single pose with too little information), kNotFound with no landmarks.
+  /// With a sliding window the marginal prior is part of the system, so the result carries the
+  /// information of the whole mission (marginalized poses at their frozen linearization).
   Status condense(std::uint16_t robot_id, std::uint64_t timestamp, condensed::CondensedGraph* out);
 
+  /// Poses the map holds (<= max_poses); the oldest is firstPose() (0 until one is marginalized).
   std::uint32_t numPoses() const { return num_poses_; }
+  PoseIndex firstPose() const { return first_pose_; }
+  /// Index the next addPose() returns: poses ever added, pose 0 included.
+  PoseIndex nextPoseIndex() const { return first_pose_ + num_poses_; }
   std::uint32_t numLandmarks() const { return num_landmarks_; }
   std::uint32_t numMeasurements() const { return num_measurements_; }
   Result<geometry::Pose2> pose(PoseIndex index) const;
@@ -83,8 +101,15 @@ class LocalMap {
   /// Global id of the k-th landmark (in order of first observation), k < numLandmarks().
   LandmarkId landmarkIdAt(std::uint32_t k) const { return landmark_ids_[k]; }
 
-  /// 1/2 sum of squared whitened residuals at the current estimate (kDegenerate geometry gives NaN).
+  /// 1/2 sum of squared whitened residuals at the current estimate (kDegenerate geometry gives NaN),
+  /// the marginal prior's 1/2 ||R (x (-) x0) - d||^2 included.
   Scalar cost() const;
+  /// Sliding window: the constant the marginalizations set aside (the marginalized factors' cost
+  /// at their optimum given the rest, at the frozen linearization points); cost() +
+  /// marginalizedCost() approximates the whole mission's cost. 0 in batch mode.
+  Scalar marginalizedCost() const { return marginalized_cost_; }
+  /// The dense prior left by the marginalized poses (inactive until the first marginalization).
+  const MarginalPrior& marginalPrior() const { return prior_; }
 
   /// Bytes of the caller buffer in use, and the solver workspace's high-water mark.
   std::size_t bytesUsed() const { return bytes_used_; }
@@ -93,25 +118,27 @@ class LocalMap {
  private:
   friend class LocalProblem;
   struct Measurement {
-    PoseIndex pose;
+    PoseIndex pose;  // global index
     std::uint32_t landmark;  // local slot
     factors::BearingRange factor;
   };
   Status layOut(Arena& arena, const Config& config);
   Status linearize(linear::LinearSystem& system) const;
+  Status marginalizeOldest();
   Scalar costAt(const geometry::Pose2* poses, const geometry::Point2* landmarks) const;
 
   Config config_;
-  geometry::Pose2* poses_ = nullptr;
+  geometry::Pose2* poses_ = nullptr;  // poses_[w]: pose firstPose() + w
   geometry::Pose2* candidate_poses_ = nullptr;
   geometry::Point2* landmarks_ = nullptr;
   geometry::Point2* candidate_landmarks_ = nullptr;
   LandmarkId* landmark_ids_ = nullptr;
   factors::PriorPose2 anchor_;
   factors::RobustKernel robust_;
-  factors::BetweenPose2* odometry_ = nullptr;  // odometry_[i] links pose i to pose i + 1
+  factors::BetweenPose2* odometry_ = nullptr;  // odometry_[w] links poses_[w] to poses_[w + 1]
   Measurement* measurements_ = nullptr;
-  // Variable v of the linear system: poses and landmarks in order of creation.
+  // Variable v of the linear system: poses and landmarks in order of creation (a marginalized
+  // pose's variable is removed and the later ones renumbered down, order kept).
   std::uint32_t* pose_variable_ = nullptr;
   std::uint32_t* landmark_variable_ = nullptr;
   std::uint8_t* variable_dims_ = nullptr;
@@ -121,6 +148,14 @@ class LocalMap {
   std::uint32_t* landmark_rank_ = nullptr;        // landmark slot -> its rank in id order
   linear::VarIndex* order_scratch_ = nullptr;     // condense's ordering
   std::uint32_t condense_sequence_ = 0;
+  // Sliding window: the prior, and scratch for marginalizing and for the prior's keys.
+  MarginalPrior prior_;
+  std::uint32_t* marg_slots_ = nullptr;      // the new prior's landmark slots (max_prior_landmarks)
+  std::uint32_t* marg_local_ = nullptr;      // landmark slot -> its block in the new prior
+  std::uint8_t* marg_dims_ = nullptr;        // variable dims of the marginalization system
+  linear::VarIndex* prior_keys_ = nullptr;   // keys of the prior factor
+  Scalar marginalized_cost_ = 0;
+  PoseIndex first_pose_ = 0;
   std::uint32_t num_variables_ = 0;
   LandmarkIndex index_;
   linear::LinearSystem system_;
