@@ -58,14 +58,14 @@ constexpr std::int32_t kQ16MaxDiag = std::int32_t(1) << kQ16DiagBits;
 constexpr std::int32_t kQ16MaxMagnitude = std::int32_t(1) << kQ16MantissaBits;
 constexpr int kMaxVarintBytes = 4;  // zigzag(|k| <= 2^23) < 2^25 needs at most 4 x 7 bits
 
-// Deflation search. The rounding error E, hence its bound, changes with delta (the values being
-// rounded are R / (1 + delta)), so a delta is accepted only after the bound at that very delta
-// passes. Start from the bound at delta = 0; grow while the check fails; once one passes, try
-// (at most kMaxRefinements times) a smaller delta just above the bound it measured.
-constexpr int kMaxDeflationRounds = 16;
-constexpr int kMaxRefinements = 3;
+// Deflation (docs/wire-format.md, "Deflation"). A worst-case bound from the code's rounding
+// limits gives a delta that is always safe; the actual rounding errors then usually allow a
+// smaller one. E changes with delta (the values rounded are R / (1 + delta)), so a smaller delta
+// is accepted only after the bound evaluated at that very delta passes.
+constexpr int kMaxSearchRounds = 4;        // passes over the actual errors (one is delta = 0)
+constexpr int kMaxGrowRounds = 16;         // ... when there is no worst-case fallback
 constexpr Scalar kDeflationGrowth = Scalar(1.125);
-constexpr Scalar kRefineMargin = Scalar(1.03125);
+constexpr Scalar kSearchMargin = Scalar(1.03125);
 
 bool validPrecision(Precision p) {
   return p == Precision::kFloat32 || p == Precision::kFloat16 || p == Precision::kQuant16;
@@ -237,6 +237,39 @@ int ceilLog2(Scalar a) {
   return f == Scalar(0.5) ? k - 1 : k;
 }
 
+// floor(log2 a) for a normal, positive, finite a (read off the exponent bits).
+int floorLog2(Scalar a) {
+  if (sizeof(Scalar) == 8) {
+    std::uint64_t bits = 0;
+    std::memcpy(&bits, &a, sizeof bits);
+    return static_cast<int>((bits >> 52) & 0x7FFu) - 1023;
+  }
+  std::uint32_t bits = 0;
+  std::memcpy(&bits, &a, sizeof bits);
+  return static_cast<int>((bits >> 23) & 0xFFu) - 127;
+}
+
+// 2^e, or the smallest positive Scalar if 2^e is below it (never rounds down to 0). Built from
+// bits in the normal range: it runs in the encoder's innermost loop.
+Scalar powerOfTwoAtLeast(int e) {
+  Scalar x;
+  if (sizeof(Scalar) == 8 && e >= -1022 && e <= 1023) {
+    const std::uint64_t bits = static_cast<std::uint64_t>(e + 1023) << 52;
+    std::memcpy(&x, &bits, sizeof x);
+    return x;
+  }
+  if (sizeof(Scalar) == 4 && e >= -126 && e <= 127) {
+    const std::uint32_t bits = static_cast<std::uint32_t>(e + 127) << 23;
+    std::memcpy(&x, &bits, sizeof x);
+    return x;
+  }
+  x = std::ldexp(Scalar(1), e);
+  return x > 0 ? x : std::numeric_limits<Scalar>::denorm_min();
+}
+
+constexpr Scalar kSmallestNormal32 = Scalar(0x1p-126);
+constexpr Scalar kSmallestNormal16 = Scalar(0x1p-14);
+
 std::uint32_t zigzag(std::int32_t k) {
   return k >= 0 ? static_cast<std::uint32_t>(k) << 1 : (static_cast<std::uint32_t>(-(k + 1)) << 1) | 1u;
 }
@@ -373,39 +406,89 @@ class Encoder {
     return Status::kOk;
   }
 
-  // ||R^-1||_F by rows: row i of R^-1 solves y^T R = e_i^T (y is supported on i..m-1).
-  Scalar inverseFrobenius(Scalar* y) const {
-    Scalar sum = 0;
-    for (std::uint32_t i = 0; i < m_; ++i) {
-      for (std::uint32_t k = i; k < m_; ++k) {
-        Scalar acc = k == i ? Scalar(1) : Scalar(0);
-        for (std::uint32_t l = i; l < k; ++l) acc -= y[l] * r(l, k);
-        y[k] = acc / r(k, k);
-        sum += y[k] * y[k];
-      }
-    }
-    return std::sqrt(sum);
+  // Half the q16 step of row i at scale 1 (0 for the other precisions).
+  Status rowHalfStep(std::uint32_t i, Scalar* half_step) const {
+    *half_step = 0;
+    if (precision_ != Precision::kQuant16) return Status::kOk;
+    int e = 0;
+    DDF_TRY(rowExponent(i, Scalar(1), &e));
+    *half_step = powerOfTwoAtLeast(e - 1);
+    return Status::kOk;
   }
 
-  // ||E R^-1||_F for the actual rounding error E = code(s R) - s R, by rows as above with
-  // right-hand side E's row (the rounding of the scaling s R itself is accounted by the caller).
-  Status errorNorm(Scalar s, Scalar* y, Scalar* eta) const {
+  // The largest rounding error the code can make on a value of magnitude <= |x| (q16: the row's
+  // half step). It bounds the error at every scale s <= 1 too: ulps and q16 steps never grow
+  // when the values shrink.
+  Scalar worstError(Scalar x, Scalar row_half_step) const {
+    const Scalar a = absolute(x);
+    switch (precision_) {
+      case Precision::kFloat32:
+        if (a < kSmallestNormal32) return powerOfTwoAtLeast(-150);
+        return powerOfTwoAtLeast(floorLog2(a) - 24);
+      case Precision::kFloat16:
+        if (a < kSmallestNormal16) return powerOfTwoAtLeast(-25);
+        return powerOfTwoAtLeast(floorLog2(a) - 11);
+      case Precision::kQuant16:
+        return row_half_step;
+    }
+    return 0;
+  }
+
+  // By columns z_k = R^-1 e_k (back substitution, z supported on 0..k): ||R^-1||_F and the
+  // worst-case bound || W |R^-1| ||_F >= ||E R^-1||_F, W_ij = worstError(R_ij). The signs of the
+  // rows do not matter here (|R^-1| and the norms are the same for S R), so this works on the
+  // graph's R directly, row by row in its packed storage. `half_steps` holds m scalars.
+  Status worstCaseBound(Scalar* z, Scalar* half_steps, Scalar* bound, Scalar* inverse_frobenius) const {
+    const Scalar* packed = graph_.packedR();
+    for (std::uint32_t i = 0; i < m_; ++i) DDF_TRY(rowHalfStep(i, &half_steps[i]));
+    Scalar inverse = 0, sum = 0;
+    for (std::uint32_t k = 0; k < m_; ++k) {
+      z[k] = Scalar(1) / packed[graph_.packedIndex(k, k)];
+      for (std::uint32_t i = k; i-- > 0;) {
+        const Scalar* row = packed + graph_.packedIndex(i, i) - i;  // row[j] = R(i, j)
+        Scalar acc = 0;
+        for (std::uint32_t j = i + 1; j <= k; ++j) acc += row[j] * z[j];
+        z[i] = -acc / row[i];
+      }
+      for (std::uint32_t i = 0; i <= k; ++i) {
+        const Scalar* row = packed + graph_.packedIndex(i, i) - i;
+        inverse += z[i] * z[i];
+        Scalar b = 0;
+        for (std::uint32_t j = i; j <= k; ++j) b += worstError(row[j], half_steps[i]) * absolute(z[j]);
+        sum += b * b;
+      }
+    }
+    *bound = std::sqrt(sum);
+    *inverse_frobenius = std::sqrt(inverse);
+    return Status::kOk;
+  }
+
+  // ||E R^-1||_F for the actual rounding error E = code(s S R) - s S R (S: the row signs), by
+  // rows: row i of E (S R)^-1 solves y^T S R = e_i^T E. With w = S y this is w^T R = e_i^T E,
+  // so the substitution runs on the graph's R, walking column k down its packed storage, and
+  // |w| = |y|. (The rounding of s R itself is accounted by the caller.)
+  Status errorNorm(Scalar s, Scalar* w, Scalar* eta) const {
+    const Scalar* packed = graph_.packedR();
     Scalar sum = 0;
     for (std::uint32_t i = 0; i < m_; ++i) {
       int e = 0;
       DDF_TRY(rowExponent(i, s, &e));
-      bool nonzero = false;
+      std::uint32_t first = m_;  // the first column with a nonzero error in this row
       for (std::uint32_t k = i; k < m_; ++k) {
-        const Scalar p = r(i, k) * s;
+        const Scalar p = r(i, k) * s;  // exactly the value the blob codes
         Coded c;
         DDF_TRY(code(p, e, &c));
         Scalar acc = c.value - p;  // exact (Sterbenz): the coded value is within 2x of p, or 0
-        if (acc != 0) nonzero = true;
-        if (nonzero) {
-          for (std::uint32_t l = i; l < k; ++l) acc -= y[l] * r(l, k);
-          acc /= r(k, k);
+        if (first == m_ && acc != 0) first = k;
+        if (first < m_) {
+          std::size_t index = graph_.packedIndex(first, k);
+          for (std::uint32_t l = first; l < k; ++l) {
+            acc -= w[l] * packed[index];
+            index += m_ - l - 1;  // R(l + 1, k)
+          }
+          acc /= packed[index];  // R(k, k)
         }
-        y[k] = acc;
+        w[k] = acc;
         sum += acc * acc;
       }
     }
@@ -426,53 +509,73 @@ class Encoder {
 };
 
 // Picks delta (and s = 1 / (1 + delta)) with  bound(s) <= 1 - s,  where bound(s) bounds
-// ||(code(fl(s R)) - s R) R^-1||_2 from above (docs/wire-format.md, "Deflation").
-Status chooseDeflation(const Encoder& enc, Scalar* y, Scalar* delta_out, Scalar* scale_out, Scalar* bound_out) {
+// ||(code(fl(s R)) - s R) R^-1||_2 from above (docs/wire-format.md, "Deflation"). `z` and
+// `scratch` hold m scalars each.
+Status chooseDeflation(const Encoder& enc, Scalar* z, Scalar* scratch, Scalar* delta_out, Scalar* scale_out,
+                       Scalar* bound_out) {
   const std::uint32_t m = enc.dim();
   Scalar r_frobenius = 0;
   for (std::uint32_t i = 0; i < m; ++i)
     for (std::uint32_t j = i; j < m; ++j) r_frobenius += enc.r(i, j) * enc.r(i, j);
   r_frobenius = std::sqrt(r_frobenius);
+  Scalar worst = 0, inverse_frobenius = 0;
+  DDF_TRY(enc.worstCaseBound(z, scratch, &worst, &inverse_frobenius));
   // kappa_F = ||R||_F ||R^-1||_F bounds the Skeel condition number || |R| |R^-1| ||_2, which
-  // governs both the rounding of s R and the error of the substitutions (relative m u kappa_F).
-  const Scalar kappa = r_frobenius * enc.inverseFrobenius(y);
+  // governs both the rounding of s R (u kappa_F) and the error of the substitutions (relative
+  // m u kappa_F); both are added to every bound below.
+  const Scalar kappa = r_frobenius * inverse_frobenius;
   const Scalar u = kEpsilon / 2;
   const Scalar c = static_cast<Scalar>(m) * u * kappa;
   if (!(c < Scalar(0.25))) return Status::kSingular;  // the bound itself would be unreliable
+  auto safeBound = [&](Scalar eta) { return eta * (Scalar(1) + 2 * c) + u * kappa; };
 
-  Scalar delta = 0;
   bool found = false;
-  Scalar failed = 0;  // the largest refinement candidate that failed (0: none yet)
-  int refinements = 0;
-  for (int round = 0; round < kMaxDeflationRounds; ++round) {
+  auto accept = [&](Scalar delta, Scalar s, Scalar bound) {
+    found = true;
+    *delta_out = delta;
+    *scale_out = s;
+    *bound_out = bound;
+  };
+  // The worst case holds at every delta: delta = B / (1 - B) is safe without a look at E.
+  const Scalar fallback = safeBound(worst);
+  if (fallback < Scalar(0.5)) {
+    Scalar delta = fallback / (Scalar(1) - fallback);
+    for (int k = 0; k < 4 && !found; ++k, delta *= kSearchMargin) {  // absorbs the rounding of s
+      const Scalar s = Scalar(1) / (Scalar(1) + delta);
+      if (fallback <= Scalar(1) - s) accept(delta, s, fallback);
+    }
+  }
+
+  // Actual errors: delta = 0 first (never safe here: some entry is inexact), then candidates
+  // just above what the last pass measured, or halfway between the largest unsafe delta and the
+  // best safe one.
+  Scalar delta = 0, unsafe = 0;
+  const int rounds = found ? kMaxSearchRounds : kMaxGrowRounds;
+  for (int round = 0; round < rounds; ++round) {
     const Scalar s = Scalar(1) / (Scalar(1) + delta);
     Scalar eta = 0;
-    DDF_TRY(enc.errorNorm(s, y, &eta));
-    const Scalar bound = eta * (Scalar(1) + 2 * c) + u * kappa;
-    if (!found && !(bound < Scalar(0.5))) return Status::kSingular;
-    const Scalar need = bound / (Scalar(1) - bound);
-    const bool safe = bound < Scalar(0.5) && bound <= Scalar(1) - s;  // s + bound <= 1
-    if (!found && !safe) {
-      delta = (need > delta ? need : delta) * kDeflationGrowth;
-      continue;
+    DDF_TRY(enc.errorNorm(s, z, &eta));
+    const Scalar bound = safeBound(eta);
+    const bool finite_bound = bound < Scalar(0.5);
+    if (finite_bound && bound <= Scalar(1) - s) {
+      if (!found || delta < *delta_out) accept(delta, s, bound);
+    } else if (delta > unsafe) {
+      unsafe = delta;
     }
-    if (safe) {
-      found = true;
-      *delta_out = delta;
-      *scale_out = s;
-      *bound_out = bound;
+    const Scalar need = finite_bound ? bound / (Scalar(1) - bound) * kSearchMargin : Scalar(0);
+    if (found) {
+      const Scalar best = *delta_out;
+      Scalar next = need;
+      if (!(next > unsafe && next < best / kSearchMargin)) next = (unsafe + best) / 2;
+      if (!(next < best / kSearchMargin)) break;  // no worthwhile improvement left
+      delta = next;
     } else {
-      failed = delta;
+      if (!finite_bound && round > 0) break;
+      delta = (need > delta * kDeflationGrowth ? need : delta * kDeflationGrowth);
+      if (!(delta > 0)) break;
     }
-    if (refinements == kMaxRefinements) break;
-    ++refinements;
-    // Next candidate below the best safe delta: just above what it measured, or halfway to a
-    // candidate that failed.
-    const Scalar best = *delta_out;
-    delta = failed > 0 ? (failed + best) / 2 : need * kRefineMargin;
-    if (!(delta < best / kRefineMargin)) break;  // not worth another pass
   }
-  return found ? Status::kOk : Status::kNotConverged;
+  return found ? Status::kOk : Status::kSingular;
 }
 
 // ------------------------------------------------------------------------------------------------
@@ -703,9 +806,10 @@ Status encode(const CondensedGraph& graph, Precision precision, Span<std::uint8_
   DDF_TRY(enc.exact(&is_exact));
   if (!is_exact) {
     Arena scratch(out.data(), out.size());
-    Scalar* y = scratch.allocate<Scalar>(m);
-    if (y == nullptr) return Status::kOutOfMemory;
-    DDF_TRY(chooseDeflation(enc, y, &delta, &scale, &bound));
+    Scalar* z = scratch.allocate<Scalar>(m);
+    Scalar* more = scratch.allocate<Scalar>(m);
+    if (z == nullptr || more == nullptr) return Status::kOutOfMemory;
+    DDF_TRY(chooseDeflation(enc, z, more, &delta, &scale, &bound));
   }
 
   ByteWriter w(out.data(), out.size());

@@ -55,15 +55,16 @@ struct EncodeInfo {
 /// Encodes `graph` into `out` and sets *written to the blob's size (0 on failure). Rows with a
 /// negative diagonal are negated together with their entry of d (the Gaussian is unchanged), so
 /// the decoded diagonal is positive. Lossy precisions deflate R and d just enough that the coded
-/// information never exceeds the true one. `out` doubles as scratch memory before the blob is
-/// written; nothing is ever written past out.size().
+/// information never exceeds the true one. Until the blob is written, the front of `out` serves
+/// as the encoder's scratch (2 scalars per unknown: 32 bytes per landmark in a double build,
+/// less than any realistic blob); nothing is ever written past out.size(). For q16 a span of
+/// the blob's exact size suffices, even below encodedSize().
 ///   kInvalidArgument   written is null, unknown precision, ids not strictly increasing
 ///   kCapacityExceeded  more than kMaxBlobLandmarks landmarks
 ///   kNonFinite         a value is NaN/inf, or outside what the precision can represent
 ///                      (float16 above 65504, float32 above FLT_MAX)
-///   kSingular          a zero diagonal, or R too ill-conditioned for the precision (the
-///                      rounding error bound reaches 1/2: use a finer precision)
-///   kNotConverged      no deflation passed its check (not seen in practice)
+///   kSingular          a zero diagonal, or R too ill-conditioned for the precision (no
+///                      deflation below 1 can be proven safe: use a finer precision)
 ///   kOutOfMemory       the blob does not fit in `out`
 Status encode(const condensed::CondensedGraph& graph, Precision precision, Span<std::uint8_t> out,
               std::size_t* written, EncodeInfo* info = nullptr);
