@@ -16,6 +16,7 @@ void printUsage() {
       "  run        solve a scenario directory, write metrics   (run --scenario DIR --out DIR)\n"
       "  import     convert a real dataset to a scenario         (import mrclam|victoria ...)\n"
       "  local      one robot's local SAM on a generated circle (the library's core loop)\n"
+      "  blob       condense a robot to the wire format, or inspect a blob (blob encode|inspect)\n"
       "\n"
       "exit codes: 0 success, 1 solver failure, 2 bad input\n");
 }
@@ -34,6 +35,7 @@ int main(int argc, char** argv) {
   if (!std::strcmp(cmd, "run")) return cmdRun(argc, argv);
   if (!std::strcmp(cmd, "import")) return cmdImport(argc, argv);
   if (!std::strcmp(cmd, "local")) return cmdLocal(argc, argv);
+  if (!std::strcmp(cmd, "blob")) return cmdBlob(argc, argv);
   if (cmd[0] == '-') return cmdDefault(argc, argv);  // options of the default run
   std::fprintf(stderr, "ddfsam_sim: unknown command '%s' (try --help)\n", cmd);
   return 2;

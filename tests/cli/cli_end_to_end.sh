@@ -24,7 +24,7 @@ contains() {  # contains DESCRIPTION FILE TEXT
   fi
 }
 
-for cmd in "" generate run import local; do
+for cmd in "" generate run import local blob; do
   check "ddfsam_sim $cmd --help" 0 "$sim" $cmd --help
 done
 
@@ -42,6 +42,23 @@ done
 grep -qE '^LANDMARK [0-9]+ ' "$work/out1/map_naive.txt" || { echo "FAIL: map_naive.txt has no LANDMARK lines"; failures=$((failures + 1)); }
 contains "report.svg" "$work/out1/report.svg" "<svg"
 check "run with Huber" 0 "$sim" run --scenario "$work/sc" --out "$work/out2" --method naive --robust huber:1.345
+
+# Blobs: encode each precision, inspect them; a damaged or foreign file is rejected with exit 2.
+for p in f32 f16 q16; do
+  check "blob encode $p" 0 "$sim" blob encode --scenario "$work/sc" --robot 1 --out "$work/r1_$p.blob" --precision $p
+  check "blob inspect $p" 0 "$sim" blob inspect "$work/r1_$p.blob"
+  contains "blob inspect output" "$work/out" "precision    $p"
+done
+head -c 40 "$work/r1_q16.blob" >"$work/truncated.blob"
+check "blob inspect truncated" 2 "$sim" blob inspect "$work/truncated.blob"
+contains "truncated blob message" "$work/err" "truncated"
+cp "$work/r1_f16.blob" "$work/flipped.blob"
+printf '\125' | dd of="$work/flipped.blob" bs=1 seek=60 conv=notrunc 2>/dev/null
+check "blob inspect flipped byte" 2 "$sim" blob inspect "$work/flipped.blob"
+check "blob inspect foreign file" 2 "$sim" blob inspect "$work/sc/truth.txt"
+check "blob inspect missing file" 2 "$sim" blob inspect "$work/nowhere.blob"
+check "blob encode bad precision" 2 "$sim" blob encode --scenario "$work/sc" --robot 0 --out "$work/x.blob" --precision f8
+check "blob encode no such robot" 2 "$sim" blob encode --scenario "$work/sc" --robot 9 --out "$work/x.blob"
 
 # Bad input: exit 2, and say what is wrong.
 check "unknown command" 2 "$sim" frobnicate

@@ -1,9 +1,12 @@
 // Feeds a generated one-robot scenario into a LocalMap, in time order, through its public API.
 #pragma once
 
+#include <string>
+
 #include "ddfsam/core/status.hpp"
 #include "ddfsam/local/local_map.hpp"
 #include "ddfsam_sim/circle_scenario.hpp"
+#include "ddfsam_sim/scenario.hpp"
 
 namespace ddfsam::sim {
 
@@ -12,5 +15,13 @@ Status loadIntoLocalMap(const CircleScenario& scenario, local::LocalMap& map);
 
 /// A Config sized for `scenario`.
 Config configFor(const CircleScenario& scenario);
+
+/// Adds one robot of a scenario directory to `map`: its odometry must be the chain 0->1->...->N-1
+/// (what a LocalMap holds); the initial estimates are its VERTEX_SE2 values, landmarks start
+/// from their first sighting. kInvalidArgument with `*why` for data a LocalMap cannot hold.
+Status loadRobotIntoLocalMap(const RobotData& robot, local::LocalMap& map, std::string* why);
+
+/// A Config sized for one robot of a scenario.
+Config configFor(const RobotData& robot);
 
 }  // namespace ddfsam::sim

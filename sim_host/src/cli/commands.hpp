@@ -9,5 +9,6 @@ int cmdGenerate(int argc, char** argv);  // generate --out DIR [parameters]
 int cmdRun(int argc, char** argv);       // run --scenario DIR --out DIR [--method ...]
 int cmdImport(int argc, char** argv);    // import mrclam SRC --out DIR | import victoria FILE --robots N --out DIR
 int cmdLocal(int argc, char** argv);     // local: one robot's local SAM demo
+int cmdBlob(int argc, char** argv);      // blob encode ... | blob inspect FILE
 
 }  // namespace ddfsam::sim::cli
