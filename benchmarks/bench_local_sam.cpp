@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstring>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -35,7 +36,9 @@ int main(int argc, char** argv) {
   params.seed = seed;
   const auto scenario = ddfsam::sim::generateCircleScenario(params);
   const ddfsam::Config config = ddfsam::sim::configFor(scenario);
-  std::vector<unsigned char> buffer(ddfsam::local::LocalMap::requiredBytes(config));
+  // Uninitialized, as a malloc'd buffer on a robot would be (the library must never rely on zeros).
+  const std::size_t buffer_bytes = ddfsam::local::LocalMap::requiredBytes(config);
+  std::unique_ptr<unsigned char[]> buffer(new unsigned char[buffer_bytes]);
 
   std::vector<double> times;
   ddfsam::nonlinear::LmSummary summary;
@@ -43,7 +46,7 @@ int main(int argc, char** argv) {
   std::uint32_t landmarks = 0, measurements = 0;
   for (int r = 0; r < repeats; ++r) {
     ddfsam::local::LocalMap map;
-    if (map.init(config, buffer.data(), buffer.size()) != ddfsam::Status::kOk ||
+    if (map.init(config, buffer.get(), buffer_bytes) != ddfsam::Status::kOk ||
         ddfsam::sim::loadIntoLocalMap(scenario, map) != ddfsam::Status::kOk) {
       std::fprintf(stderr, "setup failed\n");
       return 1;
@@ -64,7 +67,7 @@ int main(int argc, char** argv) {
   std::uint32_t condensed_landmarks = 0;
   {
     ddfsam::local::LocalMap map;
-    if (map.init(config, buffer.data(), buffer.size()) != ddfsam::Status::kOk ||
+    if (map.init(config, buffer.get(), buffer_bytes) != ddfsam::Status::kOk ||
         ddfsam::sim::loadIntoLocalMap(scenario, map) != ddfsam::Status::kOk || map.optimize().status != ddfsam::Status::kOk) {
       std::fprintf(stderr, "setup for condense failed\n");
       return 1;
@@ -95,7 +98,7 @@ int main(int argc, char** argv) {
               repeats);
   std::printf("  iterations %u accepted / %u linear solves, cost %.9g -> %.9g\n", summary.iterations,
               summary.linear_solves, double(summary.initial_cost), double(summary.final_cost));
-  std::printf("  memory: caller buffer %zu bytes, solver workspace high water %zu bytes\n", buffer.size(), high_water);
+  std::printf("  memory: caller buffer %zu bytes, solver workspace high water %zu bytes\n", buffer_bytes, high_water);
   std::printf("  condense median %.3f ms (min %.3f, %d repeats), %u landmarks\n", condense_median, condense_times.front(),
               repeats, condensed_landmarks);
   if (json_path != nullptr) {
@@ -106,7 +109,7 @@ int main(int argc, char** argv) {
                  "\"median_ms\": %.4f, \"min_ms\": %.4f, \"repeats\": %d, \"iterations\": %u, \"linear_solves\": %u, "
                  "\"final_cost\": %.12g, \"buffer_bytes\": %zu, \"solver_high_water_bytes\": %zu, \"condense_median_ms\": %.4f}\n",
                  poses, landmarks, measurements, median, sorted.front(), repeats, summary.iterations,
-                 summary.linear_solves, double(summary.final_cost), buffer.size(), high_water, condense_median);
+                 summary.linear_solves, double(summary.final_cost), buffer_bytes, high_water, condense_median);
     std::fclose(f);
   }
   return 0;

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <map>
+#include <memory>
 
 #include "ddfsam/factors/noise.hpp"
 #include "ddfsam/geometry/rigid_alignment.hpp"
@@ -264,13 +265,15 @@ NaiveResult solveNaive(const Scenario& scenario, const NaiveOptions& options) {
   std::size_t workspace = std::size_t(16) << 20;
   bool linearized = true;  // by the ordering step above
   while (true) {
-    std::vector<unsigned char> qr_buffer;
     linear::SparseQrCapacity qr_cap;
     qr_cap.max_variables = nv;
     qr_cap.max_factors = cap.max_factors;
     qr_cap.workspace_bytes = workspace;
-    qr_buffer.resize(linear::SparseQr::requiredBytes(qr_cap));
-    Arena qr_arena(qr_buffer.data(), qr_buffer.size());
+    // Uninitialized on purpose: the solver never reads what it has not written, and zero-filling
+    // (and faulting in) megabytes of workspace on every solve would cost more than ordering.
+    const std::size_t qr_bytes = linear::SparseQr::requiredBytes(qr_cap);
+    std::unique_ptr<unsigned char[]> qr_buffer(new unsigned char[qr_bytes]);
+    Arena qr_arena(qr_buffer.get(), qr_bytes);
     linear::SparseQr solver;
     st = solver.init(qr_arena, qr_cap);
     if (st != Status::kOk) return fail(st, "solver init failed");
