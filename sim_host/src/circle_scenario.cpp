@@ -4,6 +4,7 @@
 
 #include "ddfsam_sim/pose_math.hpp"
 #include "ddfsam_sim/random.hpp"
+#include "ddfsam_sim/simulate.hpp"
 
 namespace ddfsam::sim {
 
@@ -24,26 +25,14 @@ CircleScenario generateCircleScenario(const CircleScenarioParams& p) {
   }
   const double noise = p.add_noise ? 1.0 : 0.0;
   for (int k = 0; k + 1 < p.poses; ++k) {
-    Odometry o;
-    o.from = k;
-    o.to = k + 1;
-    const PoseXYT exact = between(out.truth_poses[k], out.truth_poses[k + 1]);
-    // Noise in the pose's own tangent space, the convention the library's factor uses.
-    const PoseXYT n{noise * rng.normal(p.sigma_odometry_xy), noise * rng.normal(p.sigma_odometry_xy),
-                    noise * rng.normal(p.sigma_odometry_theta)};
-    o.delta = compose(exact, n);
-    for (auto& row : o.info)
-      for (double& v : row) v = 0;
-    o.info[0][0] = o.info[1][1] = 1.0 / (p.sigma_odometry_xy * p.sigma_odometry_xy);
-    o.info[2][2] = 1.0 / (p.sigma_odometry_theta * p.sigma_odometry_theta);
-    out.odometry.push_back(o);
+    out.odometry.push_back(simulateOdometry(k, out.truth_poses[k], out.truth_poses[k + 1], p.sigma_odometry_xy,
+                                            p.sigma_odometry_theta, noise, rng));
   }
   for (int k = 0; k < p.poses; ++k) {
     const PoseXYT& x = out.truth_poses[k];
     for (const LandmarkTruth& l : out.landmarks) {
-      const double c = std::cos(x.theta), s = std::sin(x.theta);
-      const double qx = c * (l.x - x.x) + s * (l.y - x.y);
-      const double qy = -s * (l.x - x.x) + c * (l.y - x.y);
+      double qx, qy;
+      pointInFrame(x, l.x, l.y, &qx, &qy);
       const double range = std::sqrt(qx * qx + qy * qy);
       if (range > p.max_range || range < 1e-3) continue;
       BearingRangeMeasurement m;

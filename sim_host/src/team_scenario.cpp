@@ -2,6 +2,7 @@
 
 #include "ddfsam_sim/pose_math.hpp"
 #include "ddfsam_sim/random.hpp"
+#include "ddfsam_sim/simulate.hpp"
 #include "ddfsam_sim/scenario.hpp"
 
 namespace ddfsam::sim {
@@ -43,17 +44,8 @@ Scenario generateTeamScenario(const TeamScenarioParams& p) {
     PoseXYT dead_reckoning{0, 0, 0};
     robot.initial.push_back(dead_reckoning);
     for (int k = 0; k + 1 < p.poses; ++k) {
-      Odometry o;
-      o.from = k;
-      o.to = k + 1;
-      const PoseXYT exact = between(truth[k], truth[k + 1]);
-      const PoseXYT n{noise * rng.normal(p.sigma_odometry_xy), noise * rng.normal(p.sigma_odometry_xy),
-                      noise * rng.normal(p.sigma_odometry_theta)};
-      o.delta = compose(exact, n);
-      for (auto& row : o.info)
-        for (double& v : row) v = 0;
-      o.info[0][0] = o.info[1][1] = 1.0 / (p.sigma_odometry_xy * p.sigma_odometry_xy);
-      o.info[2][2] = 1.0 / (p.sigma_odometry_theta * p.sigma_odometry_theta);
+      const Odometry o =
+          simulateOdometry(k, truth[k], truth[k + 1], p.sigma_odometry_xy, p.sigma_odometry_theta, noise, rng);
       robot.odometry.push_back(o);
       dead_reckoning = compose(dead_reckoning, o.delta);
       robot.initial.push_back(dead_reckoning);
