@@ -187,7 +187,7 @@ Result<PoseIndex> LocalMap::addPose(const Pose2& odometry, const Mat3& informati
     const Status marg = marginalizeOldest();  // all or nothing
     if (marg != Status::kOk) return marg;
   }
-  const std::uint32_t w = num_poses_;  // window position of the new pose
+  const std::uint32_t w = num_poses_;  // window position of the added pose
   const PoseIndex index = first_pose_ + w;
   odometry_[w - 1].measured = odometry;
   odometry_[w - 1].sqrt_information = sqrt_info;

@@ -150,8 +150,8 @@ class LocalMap {
   std::uint32_t condense_sequence_ = 0;
   // Sliding window: the prior, and scratch for marginalizing and for the prior's keys.
   MarginalPrior prior_;
-  std::uint32_t* marg_slots_ = nullptr;      // the new prior's landmark slots (max_prior_landmarks)
-  std::uint32_t* marg_local_ = nullptr;      // landmark slot -> its block in the new prior
+  std::uint32_t* marg_slots_ = nullptr;      // the next prior's landmark slots (max_prior_landmarks)
+  std::uint32_t* marg_local_ = nullptr;      // landmark slot -> its block in the next prior
   std::uint8_t* marg_dims_ = nullptr;        // variable dims of the marginalization system
   linear::VarIndex* prior_keys_ = nullptr;   // keys of the prior factor
   Scalar marginalized_cost_ = 0;
