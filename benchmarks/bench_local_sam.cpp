@@ -12,6 +12,7 @@
 
 #include "ddfsam/condensed/condensed_graph.hpp"
 #include "ddfsam/local/local_map.hpp"
+#include "ddfsam/wire/blob.hpp"
 #include "ddfsam_sim/circle_scenario.hpp"
 #include "ddfsam_sim/load_local_map.hpp"
 
@@ -64,6 +65,15 @@ int main(int argc, char** argv) {
   }
   // Condense at the optimum (relinearize, eliminate every pose, landmarks last), timed on its own.
   std::vector<double> condense_times;
+  struct BlobSize {
+    const char* precision;
+    std::size_t bytes;
+    double percent_of_dense;
+    double deflation;
+    bool ok;
+  };
+  std::vector<BlobSize> blob_sizes;
+  std::size_t dense_blob_reference = 0;
   std::uint32_t condensed_landmarks = 0;
   {
     ddfsam::local::LocalMap map;
@@ -85,6 +95,21 @@ int main(int argc, char** argv) {
       condense_times.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
     }
     condensed_landmarks = graph.numLandmarks();
+    // The condensed map as a blob, at every precision: bytes against dense float32 [R|d].
+    const std::size_t dim = graph.dim();
+    const std::size_t dense = 4 * (dim * (dim + 1) / 2 + dim);
+    for (ddfsam::wire::Precision precision :
+         {ddfsam::wire::Precision::kFloat32, ddfsam::wire::Precision::kFloat16, ddfsam::wire::Precision::kQuant16}) {
+      std::vector<std::uint8_t> bytes(ddfsam::wire::encodedSize(graph.numLandmarks(), precision));
+      std::size_t written = 0;
+      ddfsam::wire::EncodeInfo info;
+      const auto st = ddfsam::wire::encode(graph, precision, ddfsam::Span<std::uint8_t>(bytes.data(), bytes.size()),
+                                           &written, &info);
+      BlobSize size{ddfsam::wire::precisionName(precision), written, 100.0 * double(written) / double(dense),
+                    double(info.deflation), st == ddfsam::Status::kOk};
+      blob_sizes.push_back(size);
+    }
+    dense_blob_reference = dense;
   }
   std::sort(condense_times.begin(), condense_times.end());
   const double condense_median = condense_times[condense_times.size() / 2];
@@ -101,15 +126,24 @@ int main(int argc, char** argv) {
   std::printf("  memory: caller buffer %zu bytes, solver workspace high water %zu bytes\n", buffer_bytes, high_water);
   std::printf("  condense median %.3f ms (min %.3f, %d repeats), %u landmarks\n", condense_median, condense_times.front(),
               repeats, condensed_landmarks);
+  std::printf("  blob bytes (dense float32 [R|d] = %zu):", dense_blob_reference);
+  for (const BlobSize& b : blob_sizes) {
+    if (b.ok) std::printf(" %s %zu (%.1f%%, deflation %.2g)", b.precision, b.bytes, b.percent_of_dense, b.deflation);
+    else std::printf(" %s failed", b.precision);
+  }
+  std::printf("\n");
   if (json_path != nullptr) {
     FILE* f = std::fopen(json_path, "w");
     if (f == nullptr) return 1;
     std::fprintf(f,
                  "{\"benchmark\": \"local_sam\", \"poses\": %d, \"landmarks\": %u, \"measurements\": %u, "
                  "\"median_ms\": %.4f, \"min_ms\": %.4f, \"repeats\": %d, \"iterations\": %u, \"linear_solves\": %u, "
-                 "\"final_cost\": %.12g, \"buffer_bytes\": %zu, \"solver_high_water_bytes\": %zu, \"condense_median_ms\": %.4f}\n",
+                 "\"final_cost\": %.12g, \"buffer_bytes\": %zu, \"solver_high_water_bytes\": %zu, \"condense_median_ms\": %.4f",
                  poses, landmarks, measurements, median, sorted.front(), repeats, summary.iterations,
                  summary.linear_solves, double(summary.final_cost), buffer_bytes, high_water, condense_median);
+    for (const BlobSize& b : blob_sizes)
+      std::fprintf(f, ", \"blob_%s_bytes\": %zu", b.precision, b.ok ? b.bytes : std::size_t(0));
+    std::fprintf(f, "}\n");
     std::fclose(f);
   }
   return 0;
