@@ -31,5 +31,6 @@ add_test(NAME no_heap_no_throw_selftest
 
 # --- the ddfsam_sim command line, end to end (tests/cli/cli_end_to_end.sh)
 if(TARGET ddfsam_sim)
-  add_test(NAME cli_end_to_end COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_end_to_end.sh $<TARGET_FILE:ddfsam_sim>)
+  add_test(NAME cli_end_to_end
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_end_to_end.sh ${CMAKE_CROSSCOMPILING_EMULATOR} $<TARGET_FILE:ddfsam_sim>)
 endif()
