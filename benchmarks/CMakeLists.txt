@@ -6,3 +6,7 @@ target_compile_options(bench_local_sam PRIVATE -Wall -Wextra)
 add_executable(bench_naive bench_naive.cpp)
 target_link_libraries(bench_naive PRIVATE ddfsam_sim_core)
 target_compile_options(bench_naive PRIVATE -Wall -Wextra)
+
+add_executable(bench_window bench_window.cpp)
+target_link_libraries(bench_window PRIVATE ddfsam_sim_core)
+target_compile_options(bench_window PRIVATE -Wall -Wextra)
