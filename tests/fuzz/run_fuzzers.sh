@@ -27,7 +27,7 @@ command -v "$cxx" >/dev/null 2>&1 || { echo "run_fuzzers.sh: $cxx not found (apt
 # Target name -> the sources it needs besides tests/fuzz/fuzz_<name>.cpp (paths from the repo root).
 declare -A sources=(
   [scenario_reader]="sim_host/src/scenario_io.cpp"
-  [blob_decode]="lib/src/wire/blob.cpp lib/src/condensed/condensed_graph.cpp lib/src/core/arena.cpp lib/src/core/assert.cpp lib/src/core/status.cpp"
+  [blob_decode]="lib/src/wire/blob.cpp lib/src/core/crc32c.cpp lib/src/condensed/condensed_graph.cpp lib/src/core/arena.cpp lib/src/core/assert.cpp lib/src/core/status.cpp"
 )
 
 flags=(-std=c++17 -g -O1 -fno-omit-frame-pointer

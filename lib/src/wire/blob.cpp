@@ -17,23 +17,6 @@ static_assert(std::numeric_limits<float>::is_iec559 && sizeof(float) == 4, "floa
 static_assert(std::numeric_limits<Scalar>::is_iec559, "Scalar must be an IEEE type");
 
 // ------------------------------------------------------------------------------------------------
-// Checksum: CRC-32C with a 256-entry table built at compile time (1 KiB of read-only data).
-
-constexpr std::uint32_t kCrc32cPolynomial = 0x82F63B78u;  // reflected Castagnoli
-
-struct CrcTable {
-  std::uint32_t entries[256];
-  constexpr CrcTable() : entries() {
-    for (std::uint32_t i = 0; i < 256; ++i) {
-      std::uint32_t c = i;
-      for (int bit = 0; bit < 8; ++bit) c = (c & 1u) != 0 ? (c >> 1) ^ kCrc32cPolynomial : c >> 1;
-      entries[i] = c;
-    }
-  }
-};
-constexpr CrcTable kCrcTable{};
-
-// ------------------------------------------------------------------------------------------------
 // Layout constants (docs/wire-format.md).
 
 constexpr std::size_t kOffsetVersion = 4;
@@ -726,13 +709,6 @@ const char* decodeErrorName(DecodeError error) {
     case DecodeError::kBadEncoding: return "bad_encoding";
   }
   return "unknown_decode_error";
-}
-
-std::uint32_t crc32c(Span<const std::uint8_t> bytes) {
-  std::uint32_t crc = 0xFFFFFFFFu;
-  for (std::size_t k = 0; k < bytes.size(); ++k)
-    crc = kCrcTable.entries[(crc ^ bytes.data()[k]) & 0xFFu] ^ (crc >> 8);
-  return crc ^ 0xFFFFFFFFu;
 }
 
 bool toFloat16(Scalar value, std::uint16_t* bits) {

@@ -8,6 +8,7 @@
 #include <cstdint>
 
 #include "ddfsam/condensed/condensed_graph.hpp"
+#include "ddfsam/core/crc32c.hpp"
 #include "ddfsam/core/scalar.hpp"
 #include "ddfsam/core/span.hpp"
 #include "ddfsam/core/status.hpp"
@@ -115,9 +116,8 @@ struct BlobHeader {
 /// precision and the payload length against the count. The checksum is not checked.
 Status peekHeader(Span<const std::uint8_t> in, BlobHeader* header, DecodeError* why = nullptr);
 
-/// CRC-32C (Castagnoli; reflected polynomial 0x82F63B78, initial value and final xor
-/// 0xFFFFFFFF): "123456789" gives 0xE3069283.
-std::uint32_t crc32c(Span<const std::uint8_t> bytes);
+/// The blob checksum: CRC-32C, ddfsam::crc32c (ddfsam/core/crc32c.hpp), also reachable here.
+using ddfsam::crc32c;
 
 /// IEEE binary16 bits of `value`, rounded to nearest even (subnormals included). False, and
 /// *bits untouched, for NaN, infinity or a value that rounds beyond 65504.
