@@ -985,3 +985,34 @@ TEST_CASE("SparseQr: scaling the whole system changes neither the solution nor t
     }
   }
 }
+
+TEST_CASE("SparseQr solveNormal applies the dense inverse of A^T A for every ordering", "[linear][sparse_qr]") {
+  std::mt19937 rng(909);
+  for (const std::uint32_t size : {1u, 4u, 12u, 30u}) {
+    const ProblemSpec p = randomProblem(rng, size, size + 3);
+    System sys;
+    REQUIRE(sys.build(p) == Status::kOk);
+    const Dense dense = assembleDense(p);
+    const MatrixXd inverse = (dense.A.transpose() * dense.A).inverse();
+    for (OrderKind kind : kAllOrders) {
+      INFO(size << " variables, ordering: " << name(kind));
+      Orderer orderer(size);
+      (void)makeOrdering(kind, p, sys.system, orderer, rng);
+      Solver solver;
+      REQUIRE(solver.initDenseBound(p) == Status::kOk);
+      REQUIRE(solver.qr.factorize(sys.system, orderer.ordering) == Status::kOk);
+      std::vector<Scalar> rhs(p.totalDim());
+      for (Scalar& v : rhs) v = std::uniform_real_distribution<Scalar>(-1, 1)(rng);
+      std::vector<Scalar> x(p.totalDim());
+      REQUIRE(solver.qr.solveNormal(rhs.data(), x.data()) == Status::kOk);
+      const VectorXd expected = inverse * toEigen(rhs);
+      CHECK(relErr(toEigen(x), expected) <= 1e3 * kTol);
+      // In place (rhs and x the same array) gives the same answer.
+      REQUIRE(solver.qr.solveNormal(rhs.data(), rhs.data()) == Status::kOk);
+      CHECK(relErr(toEigen(rhs), toEigen(x)) <= kTol);
+    }
+  }
+  SparseQr unfactorized;
+  Scalar v = 0;
+  CHECK(unfactorized.solveNormal(&v, &v) == Status::kNotInitialized);
+}

@@ -435,6 +435,59 @@ Status SparseQr::solve(Scalar* x) const {
   return Status::kOk;
 }
 
+Status SparseQr::solveNormal(const Scalar* rhs, Scalar* x) const {
+  if (!factorized_) return Status::kNotInitialized;
+  if (rhs == nullptr || x == nullptr) return Status::kInvalidArgument;
+  const LinearSystem& system = *system_;
+  if (x != rhs)
+    for (std::uint32_t i = 0; i < system.totalDim(); ++i) x[i] = rhs[i];
+  // R^T y = rhs. Block row v of R^T holds R_v^T and, for each earlier conditional u with v in its
+  // separator, S_u(v)^T: solving in elimination order and pushing each y_u into the separators'
+  // entries leaves y in x.
+  for (std::uint32_t step = 0; step < ordering_->size(); ++step) {
+    const VarIndex v = ordering_->at(step);
+    const ConditionalView cond = conditional(v);
+    const std::uint32_t dv = cond.rows;
+    Scalar* yv = x + system.offset(v);
+    for (std::uint32_t i = 0; i < dv; ++i) {
+      Scalar s = yv[i];
+      for (std::uint32_t j = 0; j < i; ++j) s -= cond.at(j, i) * yv[j];
+      yv[i] = s / cond.at(i, i);
+    }
+    std::uint32_t col = dv;
+    for (std::uint32_t k = 1; k < cond.num_keys; ++k) {
+      const VarIndex u = cond.keys[k];
+      Scalar* xu = x + system.offset(u);
+      for (std::uint32_t j = 0; j < system.dim(u); ++j) {
+        Scalar s = 0;
+        for (std::uint32_t i = 0; i < dv; ++i) s += cond.at(i, col + j) * yv[i];
+        xu[j] -= s;
+      }
+      col += system.dim(u);
+    }
+  }
+  // R x = y, in reverse order; y_v is read before x_v overwrites it, row by row from the bottom.
+  for (std::uint32_t step = ordering_->size(); step-- > 0;) {
+    const VarIndex v = ordering_->at(step);
+    const ConditionalView cond = conditional(v);
+    const std::uint32_t dv = cond.rows;
+    Scalar* xv = x + system.offset(v);
+    for (std::uint32_t i = dv; i-- > 0;) {
+      Scalar s = xv[i];
+      std::uint32_t col = dv;
+      for (std::uint32_t k = 1; k < cond.num_keys; ++k) {
+        const VarIndex u = cond.keys[k];
+        const Scalar* xu = x + system.offset(u);
+        for (std::uint32_t j = 0; j < system.dim(u); ++j) s -= cond.at(i, col + j) * xu[j];
+        col += system.dim(u);
+      }
+      for (std::uint32_t j = i + 1; j < dv; ++j) s -= cond.at(i, j) * xv[j];
+      xv[i] = s / cond.at(i, i);
+    }
+  }
+  return Status::kOk;
+}
+
 ConditionalView SparseQr::conditional(VarIndex v) const {
   DDF_ASSERT(factorized_ && v < system_->numVariables());
   const Block& b = conditionals_[v];

@@ -63,6 +63,12 @@ class SparseQr {
   /// the factorized system. Requires a successful factorize().
   Status solve(Scalar* x) const;
 
+  /// x = (R^T R)^-1 rhs for the factorized R (both totalDim() entries, may alias): forward
+  /// substitution through R^T in elimination order, then back-substitution. With an undamped
+  /// factorization this applies the covariance (A^T A)^-1 without forming it; marginal
+  /// covariances are its columns.
+  Status solveNormal(const Scalar* rhs, Scalar* x) const;
+
   /// Minimum of the factorized objective, ||A x* - b||^2 (+ damping rows), from the rows the
   /// elimination set aside.
   Scalar residualSquaredNorm() const { return residual_; }
