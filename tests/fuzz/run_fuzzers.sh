@@ -28,6 +28,7 @@ command -v "$cxx" >/dev/null 2>&1 || { echo "run_fuzzers.sh: $cxx not found (apt
 declare -A sources=(
   [scenario_reader]="sim_host/src/scenario_io.cpp"
   [blob_decode]="lib/src/wire/blob.cpp lib/src/core/crc32c.cpp lib/src/condensed/condensed_graph.cpp lib/src/core/arena.cpp lib/src/core/assert.cpp lib/src/core/status.cpp"
+  [message_decode]="lib/src/comms/messages.cpp lib/src/comms/protocol.cpp lib/src/comms/slot_cache.cpp lib/src/core/crc32c.cpp lib/src/core/arena.cpp lib/src/core/assert.cpp lib/src/core/status.cpp"
 )
 
 flags=(-std=c++17 -g -O1 -fno-omit-frame-pointer
