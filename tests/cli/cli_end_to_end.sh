@@ -45,6 +45,20 @@ grep -qE '^LANDMARK [0-9]+ ' "$work/out1/map_naive.txt" || { echo "FAIL: map_nai
 contains "report.svg" "$work/out1/report.svg" "<svg"
 check "run with Huber" 0 "${sim[@]}" run --scenario "$work/sc" --out "$work/out2" --method naive --robust huber:1.345
 
+# DDF: every robot's neighbourhood map in its own frame, and the per-robot metrics keys.
+check "run ddf" 0 "${sim[@]}" run --scenario "$work/sc" --out "$work/out3" --method ddf
+for r in 0 1; do
+  grep -qE '^LANDMARK [0-9]+ ' "$work/out3/map_ddf_robot$r.txt" || { echo "FAIL: map_ddf_robot$r.txt has no LANDMARK lines"; failures=$((failures + 1)); }
+done
+for key in '"ddf"' '"robots": [' '"id": 1' '"local_ms"' '"condense_ms"' '"neighborhood_ms"' '"blob_bytes"' '"landmarks"' '"landmark_error_aligned"'; do
+  contains "metrics.json (ddf)" "$work/out3/metrics.json" "$key"
+done
+check "run all, f32 blobs, frames from frames_init" 0 "${sim[@]}" run --scenario "$work/sc" --out "$work/out4" --precision f32 --frames init
+contains "metrics.json (all)" "$work/out4/metrics.json" '"naive"'
+contains "metrics.json (all)" "$work/out4/metrics.json" '"ddf"'
+check "bad --precision" 2 "${sim[@]}" run --scenario "$work/sc" --out "$work/o" --precision f8
+check "bad --frames" 2 "${sim[@]}" run --scenario "$work/sc" --out "$work/o" --frames guess
+
 # Blobs: encode each precision, inspect them; a damaged or foreign file is rejected with exit 2.
 for p in f32 f16 q16; do
   check "blob encode $p" 0 "${sim[@]}" blob encode --scenario "$work/sc" --robot 1 --out "$work/r1_$p.blob" --precision $p

@@ -109,6 +109,9 @@ TEST_CASE("Constrained neighbourhood solve equals the substituted formulation on
     for (int r = num_robots - 1; r >= 0; --r) REQUIRE(owned.map.addGraph(team.graphs[r]->graph) == Status::kOk);
     neighborhood::NeighborhoodParams params;
     params.lm.relative_cost_tolerance = 1e-14;
+    // Both step kinds (with and without the second-order correction) must reach the same optimum.
+    params.second_order_correction = seed % 2 == 0;
+    INFO("seed " << seed << ", second-order correction " << params.second_order_correction);
     REQUIRE(owned.map.solve(params) == Status::kOk);
     const neighborhood::NeighborhoodSummary& summary = owned.map.summary();
     CHECK(summary.max_constraint_violation <= 1e-9);

@@ -8,7 +8,12 @@
 //      landmarks only, eliminated by the sparse Householder QR (minimum-degree order), with the
 //      trust region's damping rows on those variables.
 // A step is accepted on the merit function cost + mu ||c||_1, with mu above the largest Lagrange
-// multiplier (R^T r on the copies), the condition under which the l1 penalty is exact.
+// multiplier (R^T r on the copies), the condition under which the l1 penalty is exact. The
+// linearized constraints hold exactly after a step, the nonlinear ones only to second order, and
+// with an l1 merit that second-order violation can refuse good steps and crawl (the Maratos
+// effect: measured here at 100 iterations from a frame guess 0.06 rad off). So by default the
+// candidate gets a second-order correction: each copy is put back on its constraint surface,
+// l^i = F_i^-1 (x) l, which the frame and landmark determine uniquely.
 #include <cmath>
 
 #include "ddfsam/factors/frame_constraint.hpp"
@@ -167,7 +172,7 @@ Scalar NeighborhoodMap::costAndViolation(bool candidate, Scalar* l1_violation, S
   return cost;
 }
 
-void NeighborhoodMap::computeCandidate(const Scalar* delta) {
+void NeighborhoodMap::computeCandidate(const Scalar* delta, bool second_order_correction) {
   const std::uint32_t m = config_.max_graph_landmarks;
   for (std::uint32_t e = 0; e < table_size_; ++e) {
     if (landmark_variable_[e] < 0) continue;
@@ -182,8 +187,13 @@ void NeighborhoodMap::computeCandidate(const Scalar* delta) {
       frame_step = Vec3(step[0], step[1], step[2]);
     }
     candidate_frames_[g] = frames_[g].frame.retract(frame_step);
-    // The hard conditional of each copy, back-substituted.
+    // The hard conditional of each copy, back-substituted; or, with the second-order correction,
+    // the copy exactly where the constraint puts it at the new frame and landmark.
     for (std::uint32_t k = 0; k < graphs_[g].numLandmarks(); ++k) {
+      if (second_order_correction) {
+        candidate_copies_[g * m + k] = candidate_frames_[g].transformTo(candidate_points_[copy_landmark_[g * m + k]]);
+        continue;
+      }
       const CopyLinearization& lin = copy_lin_[g * m + k];
       const Scalar* step = delta + system_.offset(static_cast<linear::VarIndex>(landmark_variable_[copy_landmark_[g * m + k]]));
       const Vec2 copy_step = lin.c + lin.J_frame * frame_step + lin.J_landmark * Vec2(step[0], step[1]);
@@ -257,7 +267,7 @@ Status NeighborhoodMap::optimize(const NeighborhoodParams& params) {
     // The model keeps the linearized constraints exactly (the copies follow their hard
     // conditionals), so its merit is its cost alone: 1/2 ||A delta - b||^2.
     const Scalar predicted = merit - Scalar(0.5) * system_.residualSquaredNorm(ws.delta);
-    computeCandidate(ws.delta);
+    computeCandidate(ws.delta, params.second_order_correction);
     Scalar candidate_l1 = 0, candidate_violation = 0;
     const Scalar candidate_cost = costAndViolation(true, &candidate_l1, &candidate_violation);
     const Scalar candidate_merit = candidate_cost + penalty_ * candidate_l1;

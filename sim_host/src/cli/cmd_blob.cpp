@@ -34,14 +34,6 @@ void printHelp() {
       "           one line naming what is wrong otherwise.\n");
 }
 
-bool parsePrecision(const std::string& text, wire::Precision* out) {
-  if (text == "f32") *out = wire::Precision::kFloat32;
-  else if (text == "f16") *out = wire::Precision::kFloat16;
-  else if (text == "q16") *out = wire::Precision::kQuant16;
-  else return false;
-  return true;
-}
-
 int encodeBlob(Args& args) {
   std::string error;
   wire::Precision precision = wire::kDefaultPrecision;

@@ -1,5 +1,6 @@
 // `ddfsam_sim run` and the default (no command) run: solve a scenario with every requested method,
 // score it against truth, write metrics.json, map_<method>.txt and report.svg, print a summary.
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <string>
@@ -7,6 +8,7 @@
 
 #include "args.hpp"
 #include "commands.hpp"
+#include "ddfsam_sim/ddf_direct.hpp"
 #include "ddfsam_sim/naive.hpp"
 #include "ddfsam_sim/scenario_io.hpp"
 #include "options.hpp"
@@ -22,6 +24,8 @@ struct RunOptions {
   bool naive = true;
   bool ddf = false;
   factors::RobustKernel robust;
+  wire::Precision precision = wire::kDefaultPrecision;
+  bool ddf_frames_init = false;  // --frames init: start ddf frames from frames_init.txt
 };
 
 MethodOutcome runNaive(const Scenario& scenario, const RunOptions& options) {
@@ -46,6 +50,80 @@ MethodOutcome runNaive(const Scenario& scenario, const RunOptions& options) {
   return o;
 }
 
+// The team's DDF result as one method line: its map and cost are robot 0's (the naive solve's
+// frame too), its time the slowest robot's own work (robots compute in parallel), its error the
+// mean of every robot's map error. Every robot's side goes to metrics.json under ddf.robots[].
+MethodOutcome runDdf(const Scenario& scenario, const RunOptions& options) {
+  std::printf("[ddf] %zu robots: local SAM, condense, %s blobs to every robot, neighbourhood maps ...\n",
+              scenario.robots.size(), wire::precisionName(options.precision));
+  std::fflush(stdout);
+  DdfOptions ddf_options;
+  ddf_options.robust = options.robust;
+  ddf_options.precision = options.precision;
+  ddf_options.use_frames_init = options.ddf_frames_init;
+  DdfResult result = runDdfDirect(scenario, ddf_options);
+  MethodOutcome o;
+  o.name = "ddf";
+  o.status = result.status;
+  double error_sum = 0;
+  int error_count = 0;
+  for (DdfRobotOutcome& robot : result.robots) {
+    const double robot_ms = robot.local_ms + robot.condense_ms + robot.encode_ms + robot.decode_ms + robot.neighborhood_ms;
+    o.total_ms = std::max(o.total_ms, robot_ms);
+    o.iterations = std::max(o.iterations, robot.neighborhood_iterations);
+    const MapError error = landmarkErrorAligned(robot.landmarks, scenario.truth.landmarks);
+    if (error.ok) {
+      error_sum += error.mean;
+      ++error_count;
+    }
+    o.ddf_robot_errors.push_back(error);
+    if (robot.status != Status::kOk) std::fprintf(stderr, "[ddf] %s\n", robot.message.c_str());
+  }
+  if (!result.robots.empty()) {
+    const DdfRobotOutcome& first = result.robots.front();
+    o.landmarks = first.landmarks;
+    o.final_cost = first.neighborhood_cost;
+    // Trajectories in robot 0's map: each fused robot's local poses through its frame there.
+    for (std::size_t r = 0; r < result.robots.size(); ++r) {
+      std::vector<PoseXYT> poses;
+      for (const FramePose& frame : first.frames) {
+        if (frame.robot != result.robots[r].id) continue;
+        const geometry::Pose2 f(Scalar(frame.pose.x), Scalar(frame.pose.y), Scalar(frame.pose.theta));
+        for (const PoseXYT& p : result.robots[r].local_poses) {
+          const geometry::Pose2 world = f.compose(geometry::Pose2(Scalar(p.x), Scalar(p.y), Scalar(p.theta)));
+          poses.push_back(PoseXYT{double(world.x()), double(world.y()), double(world.theta())});
+        }
+      }
+      o.poses.push_back(poses);
+    }
+  }
+  if (error_count > 0) {
+    // The method's error: mean over robots of each robot's mean (rms and max: the worst robot).
+    o.error_aligned.ok = true;
+    o.error_aligned.mean = error_sum / error_count;
+    for (const MapError& e : o.ddf_robot_errors) {
+      if (!e.ok) continue;
+      o.error_aligned.rms = std::max(o.error_aligned.rms, e.rms);
+      o.error_aligned.max = std::max(o.error_aligned.max, e.max);
+      o.error_aligned.matched = std::max(o.error_aligned.matched, e.matched);
+    }
+  }
+  o.ddf_robots = std::move(result.robots);
+  return o;
+}
+
+void printDdfRobots(const MethodOutcome& o) {
+  std::printf("\n%-6s %-12s %9s %11s %15s %10s %10s %15s\n", "robot", "status", "local_ms", "condense_ms",
+              "neighborhood_ms", "blob_bytes", "landmarks", "landmark_err_m");
+  for (std::size_t r = 0; r < o.ddf_robots.size(); ++r) {
+    const DdfRobotOutcome& robot = o.ddf_robots[r];
+    char err[32] = "n/a";
+    if (o.ddf_robot_errors[r].ok) std::snprintf(err, sizeof err, "%.4f", o.ddf_robot_errors[r].mean);
+    std::printf("%-6d %-12s %9.2f %11.2f %15.2f %10zu %10zu %15s\n", robot.id, statusName(robot.status), robot.local_ms,
+                robot.condense_ms, robot.neighborhood_ms, robot.blob_bytes, robot.landmarks.size(), err);
+  }
+}
+
 void printSummary(const std::vector<MethodOutcome>& outcomes) {
   std::printf("\n%-8s %-14s %10s %6s %14s %16s %10s\n", "method", "status", "time_ms", "iters", "final_cost",
               "landmark_err_m", "landmarks");
@@ -55,6 +133,8 @@ void printSummary(const std::vector<MethodOutcome>& outcomes) {
     std::printf("%-8s %-14s %10.1f %6u %14.6g %16s %10zu\n", o.name.c_str(), statusName(o.status), o.total_ms,
                 o.iterations, o.final_cost, err, o.landmarks.size());
   }
+  for (const MethodOutcome& o : outcomes)
+    if (!o.ddf_robots.empty()) printDdfRobots(o);
 }
 
 int runScenario(const Scenario& scenario, const RunOptions& options) {
@@ -66,10 +146,14 @@ int runScenario(const Scenario& scenario, const RunOptions& options) {
   }
   std::vector<MethodOutcome> outcomes;
   if (options.naive) outcomes.push_back(runNaive(scenario, options));
-  if (options.ddf) std::printf("[ddf] not available yet: it arrives with the neighbourhood-map issue\n");
+  if (options.ddf) outcomes.push_back(runDdf(scenario, options));
   const std::string dir = options.out_dir + "/";
   bool io_ok = writeMetricsJson(dir + "metrics.json", options.scenario_name, scenario, outcomes);
-  for (const MethodOutcome& o : outcomes) io_ok = writeMapFile(dir + "map_" + o.name + ".txt", o.landmarks) && io_ok;
+  for (const MethodOutcome& o : outcomes) {
+    io_ok = writeMapFile(dir + "map_" + o.name + ".txt", o.landmarks) && io_ok;
+    for (const DdfRobotOutcome& robot : o.ddf_robots)
+      io_ok = writeMapFile(dir + "map_ddf_robot" + std::to_string(robot.id) + ".txt", robot.landmarks) && io_ok;
+  }
   io_ok = writeReportSvg(dir + "report.svg", scenario, outcomes) && io_ok;
   if (!io_ok) {
     std::fprintf(stderr, "ddfsam_sim: could not write the results under %s\n", options.out_dir.c_str());
@@ -91,6 +175,16 @@ bool readMethod(const Args& args, RunOptions* options, std::string* error) {
     *error = "--method expects naive, ddf or all, got '" + method + "'";
     return false;
   }
+  if (!parsePrecision(args.str("precision", "q16"), &options->precision)) {
+    *error = "--precision expects f32, f16 or q16, got '" + args.str("precision", "") + "'";
+    return false;
+  }
+  const std::string frames = args.str("frames", "align");
+  if (frames != "align" && frames != "init") {
+    *error = "--frames expects align or init, got '" + frames + "'";
+    return false;
+  }
+  options->ddf_frames_init = frames == "init";
   return parseRobust(args.str("robust", "none"), &options->robust, error);
 }
 
@@ -102,6 +196,8 @@ int cmdRun(int argc, char** argv) {
   args.option("out");
   args.option("method");
   args.option("robust");
+  args.option("precision");
+  args.option("frames");
   if (!args.parse()) {
     std::fprintf(stderr, "ddfsam_sim run: %s\n", args.error().c_str());
     return 2;
@@ -109,8 +205,11 @@ int cmdRun(int argc, char** argv) {
   if (args.helpRequested()) {
     std::printf(
         "usage: ddfsam_sim run --scenario DIR --out DIR [--method naive|ddf|all] [--robust huber:K|cauchy:K|none]\n"
+        "                      [--precision f32|f16|q16] [--frames align|init]\n"
         "  Solves the scenario directory with each method and writes metrics.json, map_<method>.txt\n"
-        "  (lines LANDMARK l x y, robot 0's frame) and report.svg under --out.\n");
+        "  (lines LANDMARK l x y, robot 0's frame), map_ddf_robot<r>.txt (robot r's neighbourhood map,\n"
+        "  its own frame) and report.svg under --out. ddf: blobs at --precision (default q16), frames\n"
+        "  from alignment on shared landmarks (--frames align, default) or frames_init.txt (init).\n");
     return 0;
   }
   if (!args.has("scenario") || !args.has("out") || !args.positionals().empty()) {
@@ -141,6 +240,8 @@ int cmdDefault(int argc, char** argv) {
   args.option("out");
   args.option("robust");
   args.option("method");
+  args.option("precision");
+  args.option("frames");
   declareGeneratorOptions(args);
   if (!args.parse()) {
     std::fprintf(stderr, "ddfsam_sim: %s\n", args.error().c_str());
@@ -148,7 +249,8 @@ int cmdDefault(int argc, char** argv) {
   }
   if (args.helpRequested()) {
     std::printf(
-        "usage: ddfsam_sim [--out DIR] [--method naive|ddf|all] [--robust huber:K|cauchy:K|none] [generator options]\n"
+        "usage: ddfsam_sim [--out DIR] [--method naive|ddf|all] [--robust huber:K|cauchy:K|none]\n"
+        "                  [--precision f32|f16|q16] [--frames align|init] [generator options]\n"
         "  Generates the paper's scenario (5 robots x 200 poses by default) into DIR/scenario, runs every\n"
         "  method on it and writes the results under DIR (default ./ddfsam_out). Generator options:\n%s"
         "  Other commands: ddfsam_sim --help\n",

@@ -81,4 +81,12 @@ bool parseRobust(const std::string& text, factors::RobustKernel* out, std::strin
   return true;
 }
 
+bool parsePrecision(const std::string& text, wire::Precision* out) {
+  if (text == "f32") *out = wire::Precision::kFloat32;
+  else if (text == "f16") *out = wire::Precision::kFloat16;
+  else if (text == "q16") *out = wire::Precision::kQuant16;
+  else return false;
+  return true;
+}
+
 }  // namespace ddfsam::sim::cli

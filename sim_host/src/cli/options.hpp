@@ -5,6 +5,7 @@
 
 #include "args.hpp"
 #include "ddfsam/factors/robust.hpp"
+#include "ddfsam/wire/blob.hpp"
 #include "ddfsam_sim/scenario.hpp"
 
 namespace ddfsam::sim::cli {
@@ -17,5 +18,8 @@ const char* generatorOptionsHelp();
 
 /// "huber:K", "cauchy:K" or "none"; false with `*error` otherwise.
 bool parseRobust(const std::string& text, factors::RobustKernel* out, std::string* error);
+
+/// "f32", "f16" or "q16"; false otherwise.
+bool parsePrecision(const std::string& text, wire::Precision* out);
 
 }  // namespace ddfsam::sim::cli

@@ -29,6 +29,26 @@ std::string quoted(const std::string& s) {
 
 const char* kColours[] = {"#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf"};
 
+// "robots": one object per robot of a ddf run (the keys the README's schema lists).
+void writeDdfRobots(FILE* f, const MethodOutcome& o) {
+  std::fprintf(f, ",\n    \"robots\": [");
+  for (std::size_t r = 0; r < o.ddf_robots.size(); ++r) {
+    const DdfRobotOutcome& robot = o.ddf_robots[r];
+    const MapError& error = o.ddf_robot_errors[r];
+    std::fprintf(f,
+                 "%s\n      {\"id\": %d, \"status\": %s, \"local_ms\": %s, \"condense_ms\": %s, \"encode_ms\": %s, "
+                 "\"decode_ms\": %s, \"neighborhood_ms\": %s, \"blob_bytes\": %zu, \"landmarks\": %zu, "
+                 "\"landmark_error_aligned\": %s, \"local_iterations\": %u, \"neighborhood_iterations\": %u, "
+                 "\"max_constraint_violation\": %s, \"graphs_fused\": %u, \"graphs_unanchored\": %u}",
+                 r == 0 ? "" : ",", robot.id, quoted(statusName(robot.status)).c_str(), num(robot.local_ms).c_str(),
+                 num(robot.condense_ms).c_str(), num(robot.encode_ms).c_str(), num(robot.decode_ms).c_str(),
+                 num(robot.neighborhood_ms).c_str(), robot.blob_bytes, robot.landmarks.size(),
+                 error.ok ? num(error.mean).c_str() : "null", robot.local_iterations, robot.neighborhood_iterations,
+                 num(robot.max_constraint_violation).c_str(), robot.graphs_fused, robot.graphs_unanchored);
+  }
+  std::fprintf(f, "\n    ]");
+}
+
 }  // namespace
 
 bool writeMetricsJson(const std::string& path, const std::string& scenario_dir, const Scenario& scenario,
@@ -46,11 +66,13 @@ bool writeMetricsJson(const std::string& path, const std::string& scenario_dir, 
     std::fprintf(f,
                  ",\n  %s: {\n    \"status\": %s,\n    \"total_ms\": %s,\n    \"iterations\": %u,\n"
                  "    \"final_cost\": %s,\n    \"landmark_error_aligned\": %s,\n    \"landmark_rms_aligned\": %s,\n"
-                 "    \"landmark_max_aligned\": %s,\n    \"landmarks\": %zu\n  }",
+                 "    \"landmark_max_aligned\": %s,\n    \"landmarks\": %zu",
                  quoted(o.name).c_str(), quoted(statusName(o.status)).c_str(), num(o.total_ms).c_str(), o.iterations,
                  num(o.final_cost).c_str(), o.error_aligned.ok ? num(o.error_aligned.mean).c_str() : "null",
                  o.error_aligned.ok ? num(o.error_aligned.rms).c_str() : "null",
                  o.error_aligned.ok ? num(o.error_aligned.max).c_str() : "null", o.landmarks.size());
+    if (!o.ddf_robots.empty()) writeDdfRobots(f, o);
+    std::fprintf(f, "\n  }");
   }
   std::fprintf(f, "\n}\n");
   return std::fclose(f) == 0;

@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "ddfsam/core/status.hpp"
+#include "ddfsam_sim/ddf_direct.hpp"
 #include "ddfsam_sim/metrics.hpp"
 #include "ddfsam_sim/scenario.hpp"
 
@@ -20,10 +21,15 @@ struct MethodOutcome {
   MapError error_aligned;  ///< against truth landmarks, after rigid alignment (ok=false: no truth)
   std::vector<LandmarkTruth> landmarks;
   std::vector<std::vector<PoseXYT>> poses;
+  /// ddf only: every robot's side (its map in its own frame) and that map's error.
+  std::vector<DdfRobotOutcome> ddf_robots;
+  std::vector<MapError> ddf_robot_errors;
 };
 
 /// metrics.json: {"scenario", "robots", "<method>": {total_ms, iterations, final_cost,
-/// landmark_error_aligned, status, ...}}. Returns false on an I/O error.
+/// landmark_error_aligned, status, ...}}; "ddf" adds "robots": [{id, local_ms, condense_ms,
+/// neighborhood_ms, blob_bytes, landmarks, landmark_error_aligned, ...}]. Returns false on an I/O
+/// error.
 bool writeMetricsJson(const std::string& path, const std::string& scenario_dir, const Scenario& scenario,
                       const std::vector<MethodOutcome>& outcomes);
 

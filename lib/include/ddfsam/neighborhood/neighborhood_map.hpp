@@ -50,6 +50,11 @@ struct NeighborhoodParams {
   std::uint32_t min_shared_landmarks = 2;
   /// Use the guesses of setFrameGuess() instead of the alignment where they exist.
   bool use_frame_guesses = true;
+  /// Second-order correction of every step: after the linear subproblem (which keeps the
+  /// linearized constraints exactly), each copy is moved onto its nonlinear constraint surface
+  /// before the merit function judges the step. Without it the l1 merit can refuse or shorten good
+  /// steps (the Maratos effect) and converge slowly from a poor start.
+  bool second_order_correction = true;
 };
 
 /// How a robot's frame was determined in the last solve().
@@ -153,7 +158,7 @@ class NeighborhoodMap {
   Scalar graphCost(std::uint32_t g, const geometry::Point2* copies) const;
   Scalar costAndViolation(bool candidate, Scalar* l1_violation, Scalar* max_violation) const;
   Scalar penaltyLowerBound() const;
-  void computeCandidate(const Scalar* delta);
+  void computeCandidate(const Scalar* delta, bool second_order_correction);
   void acceptCandidate();
   Status optimize(const NeighborhoodParams& params);
 

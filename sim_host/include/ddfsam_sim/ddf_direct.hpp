@@ -1,0 +1,57 @@
+// DDF-SAM over direct delivery (no radio): every robot optimizes its local map, condenses and
+// encodes it; every blob reaches every robot; each robot decodes what it received and solves its
+// neighbourhood map. The library's public API end to end, with each robot's work timed apart.
+// Host-only: buffers are sized from the scenario with std::vector.
+#pragma once
+
+#include <cstddef>
+#include <string>
+#include <vector>
+
+#include "ddfsam/core/status.hpp"
+#include "ddfsam/factors/robust.hpp"
+#include "ddfsam/neighborhood/neighborhood_map.hpp"
+#include "ddfsam/wire/blob.hpp"
+#include "ddfsam_sim/scenario.hpp"
+
+namespace ddfsam::sim {
+
+struct DdfOptions {
+  factors::RobustKernel robust;            ///< on every robot's bearing-range measurements
+  wire::Precision precision = wire::kDefaultPrecision;
+  /// Initialize frames from the scenario's frames_init (relative to each robot) instead of the
+  /// library's alignment on shared landmarks.
+  bool use_frames_init = false;
+  neighborhood::NeighborhoodParams neighborhood;
+};
+
+/// One robot's side of the run. Times are milliseconds of that robot's own computation.
+struct DdfRobotOutcome {
+  int id = 0;
+  Status status = Status::kOk;
+  std::string message;                    ///< what failed, for a person
+  double local_ms = 0;                    ///< build the local map + optimize
+  double condense_ms = 0;
+  double encode_ms = 0;
+  double decode_ms = 0;                   ///< decoding every blob it received
+  double neighborhood_ms = 0;             ///< build + solve the neighbourhood map
+  std::size_t blob_bytes = 0;             ///< its own blob
+  unsigned local_iterations = 0;
+  unsigned neighborhood_iterations = 0;
+  double neighborhood_cost = 0;           ///< final cost of its neighbourhood solve
+  double max_constraint_violation = 0;
+  unsigned graphs_fused = 0;
+  unsigned graphs_unanchored = 0;
+  std::vector<LandmarkTruth> landmarks;   ///< its neighbourhood map, in its own frame, by id
+  std::vector<FramePose> frames;          ///< the other robots' frames in its map (fused ones)
+  std::vector<PoseXYT> local_poses;       ///< its optimized trajectory, own frame
+};
+
+struct DdfResult {
+  Status status = Status::kOk;            ///< the first robot failure, if any
+  std::vector<DdfRobotOutcome> robots;    ///< in scenario order
+};
+
+DdfResult runDdfDirect(const Scenario& scenario, const DdfOptions& options = {});
+
+}  // namespace ddfsam::sim
