@@ -74,7 +74,7 @@ bool sameExceptDropCounters(const ProtocolStats& a, const ProtocolStats& b) {
 
 }  // namespace
 
-TEST_CASE("Protocol: a blob relays across a chain whose ends never meet", "[comms][protocol]") {
+TEST_CASE("comms Protocol: a blob relays across a chain whose ends never meet", "[comms][protocol]") {
   // r - k - j: robots 1 and 3 share no link.
   Network net(3, testConfig(), RadioParams());
   net.chain();
@@ -104,7 +104,7 @@ TEST_CASE("Protocol: a blob relays across a chain whose ends never meet", "[comm
   CHECK(net.at(1).stats().fragments_sent == fragments_before);
 }
 
-TEST_CASE("Protocol: 50% loss on every message, every robot still gets every reachable latest blob",
+TEST_CASE("comms Protocol: 50% loss on every message, every robot still gets every reachable latest blob",
           "[comms][protocol]") {
   // A chain of 5 plus a 6th robot with no link: 1 - 2 - 3 - 4 - 5, 6 alone.
   RadioParams radio;
@@ -152,7 +152,7 @@ TEST_CASE("Protocol: 50% loss on every message, every robot still gets every rea
   CHECK(accepted >= 5 * 4);
 }
 
-TEST_CASE("Protocol: duplicated and reordered messages are harmless", "[comms][protocol]") {
+TEST_CASE("comms Protocol: duplicated and reordered messages are harmless", "[comms][protocol]") {
   RadioParams radio;
   radio.loss = 0.1;
   radio.duplicate = 0.3;
@@ -172,7 +172,7 @@ TEST_CASE("Protocol: duplicated and reordered messages are harmless", "[comms][p
   net.checkAllExact();
 }
 
-TEST_CASE("Protocol: the same script twice puts the same bytes on the air", "[comms][protocol]") {
+TEST_CASE("comms Protocol: the same script twice puts the same bytes on the air", "[comms][protocol]") {
   const auto script = [](std::uint64_t seed) {
     RadioParams radio;
     radio.loss = 0.3;
@@ -196,7 +196,7 @@ TEST_CASE("Protocol: the same script twice puts the same bytes on the air", "[co
   CHECK(script(6).first != a.first);  // the hash does see the traffic
 }
 
-TEST_CASE("Protocol: with K smaller than the team, never more than K slots and the freshest kept",
+TEST_CASE("comms Protocol: with K smaller than the team, never more than K slots and the freshest kept",
           "[comms][protocol]") {
   ProtocolConfig c = testConfig();
   c.max_slots = 3;
@@ -230,7 +230,7 @@ TEST_CASE("Protocol: with K smaller than the team, never more than K slots and t
   }
 }
 
-TEST_CASE("Protocol: a blob the validator rejects is never stored and is counted", "[comms][protocol]") {
+TEST_CASE("comms Protocol: a blob the validator rejects is never stored and is counted", "[comms][protocol]") {
   ProtocolConfig c = testConfig();
   c.validate_blob = [](void*, std::uint16_t robot, std::uint32_t, std::uint64_t, Span<const std::uint8_t>) {
     return robot != 2;
@@ -251,7 +251,7 @@ TEST_CASE("Protocol: a blob the validator rejects is never stored and is counted
   CHECK(net.at(0).slots().find(2) == nullptr);
 }
 
-TEST_CASE("Protocol: re-requests only what is missing, then gives up after max_retries", "[comms][protocol]") {
+TEST_CASE("comms Protocol: re-requests only what is missing, then gives up after max_retries", "[comms][protocol]") {
   ProtocolConfig c = testConfig();
   Holder a(withId(c, 1));
   Holder b(withId(c, 2));
@@ -323,7 +323,7 @@ TEST_CASE("Protocol: re-requests only what is missing, then gives up after max_r
   }
 }
 
-TEST_CASE("Protocol: stale, unservable and excess requests serve nothing", "[comms][protocol]") {
+TEST_CASE("comms Protocol: stale, unservable and excess requests serve nothing", "[comms][protocol]") {
   ProtocolConfig c = testConfig();
   c.max_outbound = 1;
   Holder a(withId(c, 1));
@@ -374,7 +374,7 @@ TEST_CASE("Protocol: stale, unservable and excess requests serve nothing", "[com
   CHECK(drain(a.protocol, 4).empty());
 }
 
-TEST_CASE("Protocol: every corruption and truncation of every message type is dropped, counted, and changes nothing",
+TEST_CASE("comms Protocol: every corruption and truncation of every message type is dropped, counted, and changes nothing",
           "[comms][protocol]") {
   // Two identical pairs run the same exchange; one receiving robot of each pair also gets every
   // corrupted copy of what it hears. Both must go on to emit exactly the same bytes.
@@ -429,7 +429,7 @@ TEST_CASE("Protocol: every corruption and truncation of every message type is dr
   CHECK(b1.protocol.stats().blobs_accepted == b2.protocol.stats().blobs_accepted);
 }
 
-TEST_CASE("Protocol: argument and capacity errors give their Status", "[comms][protocol]") {
+TEST_CASE("comms Protocol: argument and capacity errors give their Status", "[comms][protocol]") {
   const ProtocolConfig good = testConfig();
   std::vector<unsigned char> buffer(Protocol::requiredBytes(good));
   Protocol p;
@@ -497,7 +497,7 @@ TEST_CASE("Protocol: argument and capacity errors give their Status", "[comms][p
   CHECK(p.inboundActive() == 0);
 }
 
-TEST_CASE("Protocol: requiredBytes is exact at any buffer alignment", "[comms][protocol]") {
+TEST_CASE("comms Protocol: requiredBytes is exact at any buffer alignment", "[comms][protocol]") {
   std::vector<ProtocolConfig> configs(3, testConfig());
   configs[0].mtu = kMinMtu;
   configs[0].max_slots = 1;

@@ -59,7 +59,7 @@ SlotCacheConfig config(std::uint16_t own, std::uint32_t k, std::uint32_t max_blo
 
 }  // namespace
 
-TEST_CASE("SlotCache: only a strictly newer sequence replaces a slot", "[comms][slot_cache]") {
+TEST_CASE("comms SlotCache: only a strictly newer sequence replaces a slot", "[comms][slot_cache]") {
   Cache c(config(1, 4));
   REQUIRE(c.offer(2, 5, 100) == Status::kOk);
   const std::uint32_t v = c.cache.version();
@@ -89,7 +89,7 @@ TEST_CASE("SlotCache: only a strictly newer sequence replaces a slot", "[comms][
   CHECK(c.cache.find(1)->sequence == 4);
 }
 
-TEST_CASE("SlotCache: slots in increasing robot id, own slot reserved and never evicted", "[comms][slot_cache]") {
+TEST_CASE("comms SlotCache: slots in increasing robot id, own slot reserved and never evicted", "[comms][slot_cache]") {
   Cache c(config(5, 3));
   REQUIRE(c.offer(9, 1, 10) == Status::kOk);
   REQUIRE(c.offer(2, 1, 20) == Status::kOk);
@@ -116,7 +116,7 @@ TEST_CASE("SlotCache: slots in increasing robot id, own slot reserved and never 
   }
 }
 
-TEST_CASE("SlotCache: the eviction policy exactly as documented", "[comms][slot_cache]") {
+TEST_CASE("comms SlotCache: the eviction policy exactly as documented", "[comms][slot_cache]") {
   // K = 4, own robot 1: three other slots. Candidate = oldest timestamp, ties to the larger id;
   // a newcomer is admitted only if strictly newer than the candidate.
   Cache c(config(1, 4));
@@ -179,7 +179,7 @@ TEST_CASE("SlotCache: the eviction policy exactly as documented", "[comms][slot_
   }
 }
 
-TEST_CASE("SlotCache: arguments, capacity and exact requiredBytes", "[comms][slot_cache]") {
+TEST_CASE("comms SlotCache: arguments, capacity and exact requiredBytes", "[comms][slot_cache]") {
   SlotCache uninit;
   CHECK(uninit.wouldAccept(1, 1, 1) == Status::kNotInitialized);
   const Bytes b = blobOf(1, 1);

@@ -140,8 +140,9 @@ void pollAll(Robot& robot, std::uint64_t now) {
 void tryMessage(Robot& a, Robot& b, const std::uint8_t* data, std::size_t size, std::uint64_t now) {
   const Span<const std::uint8_t> in(data, size);
   Message m;
-  std::memset(&m, 0xA5, sizeof m);
-  const Message before = m;
+  std::memset(static_cast<void*>(&m), 0xA5, sizeof m);
+  Message before;
+  std::memcpy(static_cast<void*>(&before), static_cast<const void*>(&m), sizeof m);  // padding included
   MessageError why = MessageError::kNone;
   if (decodeMessage(in, &m, &why) == Status::kOk) {
     check(why == MessageError::kNone, "success reports no error");
