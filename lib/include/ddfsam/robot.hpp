@@ -1,0 +1,109 @@
+// Robot: the facade that wires one robot's modules (METHOD.md): measurements -> local map ->
+// condensed graph -> blob -> protocol and slots -> neighbourhood map, in one caller buffer
+// (requiredBytes(config)). The host (a robot's main loop, or the simulation) owns time and the
+// radio: it feeds measurements, calls share() when the robot should publish a new condensed
+// graph, moves the bytes of tick() and onMessage() over its link, and calls
+// refreshNeighborhood() when neighborhoodStale() says the slots changed.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+#include "ddfsam/comms/protocol.hpp"
+#include "ddfsam/condensed/condensed_graph.hpp"
+#include "ddfsam/core/config.hpp"
+#include "ddfsam/core/result.hpp"
+#include "ddfsam/core/span.hpp"
+#include "ddfsam/core/status.hpp"
+#include "ddfsam/local/local_map.hpp"
+#include "ddfsam/neighborhood/neighborhood_map.hpp"
+#include "ddfsam/nonlinear/levenberg_marquardt.hpp"
+#include "ddfsam/wire/blob.hpp"
+
+namespace ddfsam {
+
+struct RobotConfig {
+  std::uint16_t robot_id = 0;
+  /// Capacities and window mode of the local map.
+  Config local;
+  /// K: condensed graphs held (own included) and fused.
+  std::uint32_t max_slots = 8;
+  /// Landmarks a peer's condensed graph may carry (the team's largest Config::max_landmarks);
+  /// 0 means local.max_landmarks. Larger blobs are refused by the validator.
+  std::uint32_t team_max_landmarks = 0;
+  /// Distinct landmarks of the neighbourhood map; 0 means max_slots * team_max_landmarks.
+  std::uint32_t neighborhood_max_landmarks = 0;
+  /// Sparse solver workspace of the neighbourhood map (0: its dense-fill bound).
+  std::size_t neighborhood_workspace_bytes = 0;
+  /// How the own condensed graph is coded on the wire.
+  wire::Precision precision = wire::kDefaultPrecision;
+  /// Radio protocol settings: mtu, tables, intervals and retries. own_robot_id, max_slots,
+  /// max_blob_bytes and the validator are filled in by the Robot and ignored here.
+  comms::ProtocolConfig protocol;
+  /// Local optimization before each share().
+  nonlinear::LmParams local_lm;
+};
+
+class Robot {
+ public:
+  /// Bytes init() needs (exact at any alignment); 0 for a configuration init() would refuse.
+  static std::size_t requiredBytes(const RobotConfig& config);
+  Status init(const RobotConfig& config, void* buffer, std::size_t bytes);
+
+  // --- measurements in (LocalMap's contract: see local/local_map.hpp)
+  Result<local::PoseIndex> addPose(const geometry::Pose2& odometry, const Mat3& information);
+  Status addBearingRange(local::PoseIndex pose, LandmarkId id, Scalar bearing, Scalar range, Scalar sigma_bearing,
+                         Scalar sigma_range);
+
+  /// Optimizes the local map, condenses it (timestamp `now`, microseconds), encodes the blob and
+  /// publishes it as the own slot, to be announced on the next tick(). The local optimization's
+  /// status is returned if it failed (kNotConverged included: a blob from a half-solved map
+  /// would spread its error), then condense's and encode's.
+  Status share(std::uint64_t now);
+  const nonlinear::LmSummary& lastLocalSummary() const { return local_summary_; }
+  /// Bytes of the last blob share() published (0 before the first).
+  std::size_t ownBlobBytes() const { return own_blob_bytes_; }
+
+  // --- radio (the protocol's pull model: call tick() while the link can take a message)
+  /// Writes the next message due at `now` into `out` (at least protocol.mtu bytes) and sets
+  /// *written to its size, or to 0 when nothing is due.
+  Status tick(std::uint64_t now, Span<std::uint8_t> out, std::size_t* written);
+  /// One received datagram. Malformed ones are dropped and counted (kInvalidArgument).
+  Status onMessage(Span<const std::uint8_t> bytes, std::uint64_t now);
+
+  // --- the neighbourhood map
+  /// True when the slots changed since the last refreshNeighborhood().
+  bool neighborhoodStale() const;
+  /// Rebuilds the neighbourhood map from the slots held and solves it. kNotFound before the
+  /// first share() (no own graph, no gauge); the solver's status otherwise.
+  Status refreshNeighborhood(const neighborhood::NeighborhoodParams& params = {});
+  const neighborhood::NeighborhoodMap& neighborhoodMap() const { return neighborhood_; }
+
+  const local::LocalMap& localMap() const { return local_; }
+  local::LocalMap& localMap() { return local_; }
+  const comms::Protocol& protocol() const { return protocol_; }
+  std::uint16_t id() const { return config_.robot_id; }
+  std::size_t bytesUsed() const { return bytes_used_; }
+
+ private:
+  Status layOut(Arena& arena, const RobotConfig& config);
+  static bool validateBlob(void* context, std::uint16_t robot, std::uint32_t sequence, std::uint64_t timestamp,
+                           Span<const std::uint8_t> blob);
+
+  RobotConfig config_;
+  local::LocalMap local_;
+  comms::Protocol protocol_;
+  neighborhood::NeighborhoodMap neighborhood_;
+  condensed::CondensedGraph own_graph_;
+  condensed::CondensedGraph peer_graph_;  // decode scratch (validator and refresh)
+  std::uint8_t* own_blob_ = nullptr;
+  std::size_t own_blob_capacity_ = 0;
+  std::size_t own_blob_bytes_ = 0;
+  nonlinear::LmSummary local_summary_;
+  std::uint32_t refreshed_version_ = 0;
+  bool ever_refreshed_ = false;
+  std::size_t bytes_used_ = 0;
+  bool initialized_ = false;
+};
+
+}  // namespace ddfsam
