@@ -113,9 +113,18 @@ Status Robot::addBearingRange(local::PoseIndex pose, LandmarkId id, Scalar beari
 }
 
 Status Robot::share(std::uint64_t now) {
+  DDF_TRY(optimizeLocal());
+  return publish(now);
+}
+
+Status Robot::optimizeLocal() {
   if (!initialized_) return Status::kNotInitialized;
   local_summary_ = local_.optimize(config_.local_lm);
-  if (local_summary_.status != Status::kOk) return local_summary_.status;
+  return local_summary_.status;
+}
+
+Status Robot::publish(std::uint64_t now) {
+  if (!initialized_) return Status::kNotInitialized;
   DDF_TRY(local_.condense(config_.robot_id, now, &own_graph_));
   std::size_t written = 0;
   DDF_TRY(wire::encode(own_graph_, config_.precision, Span<std::uint8_t>(own_blob_, own_blob_capacity_), &written));

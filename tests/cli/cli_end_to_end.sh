@@ -56,6 +56,16 @@ done
 check "run all, f32 blobs, frames from frames_init" 0 "${sim[@]}" run --scenario "$work/sc" --out "$work/out4" --precision f32 --frames init
 contains "metrics.json (all)" "$work/out4/metrics.json" '"naive"'
 contains "metrics.json (all)" "$work/out4/metrics.json" '"ddf"'
+# The team over the simulated radio: per-robot bytes and slots, bytes on the air.
+check "run ddf over the radio" 0 "${sim[@]}" run --scenario "$work/sc" --out "$work/out5" --method ddf \
+  --radio range=40,bw=4000,mtu=200,loss=0.1,latency=0.02 --share-every 5 --slots 2 --kill 1@20 --seed 4
+for key in '"bytes_total"' '"bytes_sent"' '"bytes_received"' '"messages_dropped"' '"slots_held"' '"killed_at_step": 20'; do
+  contains "metrics.json (radio)" "$work/out5/metrics.json" "$key"
+done
+check "bad --radio" 2 "${sim[@]}" run --scenario "$work/sc" --out "$work/o" --radio range=-1
+check "bad --radio key" 2 "${sim[@]}" run --scenario "$work/sc" --out "$work/o" --radio power=3
+check "bad --kill" 2 "${sim[@]}" run --scenario "$work/sc" --out "$work/o" --radio range=30 --kill 1-20
+check "--kill without --radio" 2 "${sim[@]}" run --scenario "$work/sc" --out "$work/o" --kill 1@20
 check "bad --precision" 2 "${sim[@]}" run --scenario "$work/sc" --out "$work/o" --precision f8
 check "bad --frames" 2 "${sim[@]}" run --scenario "$work/sc" --out "$work/o" --frames guess
 

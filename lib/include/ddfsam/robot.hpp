@@ -55,11 +55,15 @@ class Robot {
   Status addBearingRange(local::PoseIndex pose, LandmarkId id, Scalar bearing, Scalar range, Scalar sigma_bearing,
                          Scalar sigma_range);
 
-  /// Optimizes the local map, condenses it (timestamp `now`, microseconds), encodes the blob and
-  /// publishes it as the own slot, to be announced on the next tick(). The local optimization's
-  /// status is returned if it failed (kNotConverged included: a blob from a half-solved map
-  /// would spread its error), then condense's and encode's.
+  /// optimizeLocal() then publish(now): the whole of "share my map now".
   Status share(std::uint64_t now);
+  /// Optimizes the local map; its status (kNotConverged included: a blob from a half-solved map
+  /// would spread its error, so share() stops there).
+  Status optimizeLocal();
+  /// Condenses the local map at its current estimate (timestamp `now`, microseconds), encodes
+  /// the blob and publishes it as the own slot, to be announced on the next tick(). Condense's
+  /// or encode's status on failure (the previous blob stays published).
+  Status publish(std::uint64_t now);
   const nonlinear::LmSummary& lastLocalSummary() const { return local_summary_; }
   /// Bytes of the last blob share() published (0 before the first).
   std::size_t ownBlobBytes() const { return own_blob_bytes_; }

@@ -42,6 +42,22 @@ struct DdfRobotOutcome {
   double max_constraint_violation = 0;
   unsigned graphs_fused = 0;
   unsigned graphs_unanchored = 0;
+  // Radio runs only (team_runner.hpp); zero with direct delivery.
+  std::uint64_t bytes_sent = 0;           ///< on the air, by this robot
+  std::uint64_t bytes_received = 0;       ///< copies delivered to it
+  std::uint32_t messages_dropped = 0;     ///< malformed messages its protocol dropped
+  std::uint64_t messages_lost = 0;        ///< copies to it the radio lost
+  std::uint32_t slots_held = 0;           ///< at the end (or at its death)
+  std::uint32_t shares = 0;               ///< blobs it published
+  std::uint32_t refreshes = 0;            ///< neighbourhood solves
+  int killed_at_step = -1;                ///< -1: alive at the end
+  struct HeldSlot {
+    int robot = 0;
+    std::uint32_t sequence = 0;
+    std::uint64_t timestamp = 0;           ///< the blob's, microseconds of mission time
+  };
+  std::vector<HeldSlot> slots;            ///< what it held at the end (or at its death)
+  std::uint32_t last_sequence = 0;        ///< of its own last published blob
   std::vector<LandmarkTruth> landmarks;   ///< its neighbourhood map, in its own frame, by id
   std::vector<FramePose> frames;          ///< the other robots' frames in its map (fused ones)
   std::vector<PoseXYT> local_poses;       ///< its optimized trajectory, own frame

@@ -10,6 +10,7 @@
 #include "commands.hpp"
 #include "ddfsam_sim/ddf_direct.hpp"
 #include "ddfsam_sim/naive.hpp"
+#include "ddfsam_sim/team_runner.hpp"
 #include "ddfsam_sim/scenario_io.hpp"
 #include "options.hpp"
 #include "report.hpp"
@@ -26,6 +27,8 @@ struct RunOptions {
   factors::RobustKernel robust;
   wire::Precision precision = wire::kDefaultPrecision;
   bool ddf_frames_init = false;  // --frames init: start ddf frames from frames_init.txt
+  bool radio = false;            // --radio given: the team runs over the simulated radio
+  TeamRunOptions team;           // --radio, --share-every, --slots, --kill, --seed
 };
 
 MethodOutcome runNaive(const Scenario& scenario, const RunOptions& options) {
@@ -61,8 +64,25 @@ MethodOutcome runDdf(const Scenario& scenario, const RunOptions& options) {
   ddf_options.robust = options.robust;
   ddf_options.precision = options.precision;
   ddf_options.use_frames_init = options.ddf_frames_init;
-  DdfResult result = runDdfDirect(scenario, ddf_options);
+  DdfResult result;
   MethodOutcome o;
+  if (options.radio) {
+    TeamRunOptions team = options.team;
+    team.ddf = ddf_options;
+    std::printf("[ddf] over the radio: range %g m, %g B/s, mtu %zu, loss %g, latency %g s; share every %d steps, K = %d\n",
+                team.radio.range_m, team.radio.bandwidth_bytes_per_s, team.radio.mtu, team.radio.loss,
+                team.radio.latency_s, team.share_every, team.slots > 0 ? team.slots : int(scenario.robots.size()));
+    std::fflush(stdout);
+    TeamRunResult run = runDdfTeam(scenario, team);
+    if (!run.message.empty()) std::fprintf(stderr, "[ddf] %s\n", run.message.c_str());
+    result.status = run.status;
+    result.robots = std::move(run.robots);
+    o.bytes_total = run.bytes_total;
+    o.links = std::move(run.links);
+    o.radio = true;
+  } else {
+    result = runDdfDirect(scenario, ddf_options);
+  }
   o.name = "ddf";
   o.status = result.status;
   double error_sum = 0;
@@ -166,7 +186,7 @@ int runScenario(const Scenario& scenario, const RunOptions& options) {
   return 0;
 }
 
-bool readMethod(const Args& args, RunOptions* options, std::string* error) {
+bool readMethod(Args& args, RunOptions* options, std::string* error) {
   const std::string method = args.str("method", "all");
   if (method == "naive") options->naive = true, options->ddf = false;
   else if (method == "ddf") options->naive = false, options->ddf = true;
@@ -185,6 +205,32 @@ bool readMethod(const Args& args, RunOptions* options, std::string* error) {
     return false;
   }
   options->ddf_frames_init = frames == "init";
+  if (args.has("radio")) {
+    options->radio = true;
+    if (!parseRadioParams(args.str("radio", ""), &options->team.radio, error)) return false;
+  }
+  long long value = 0;
+  if (args.has("share-every")) {
+    if (!args.integer("share-every", 1, 1000000, &value)) return *error = args.error(), false;
+    options->team.share_every = static_cast<int>(value);
+  }
+  if (args.has("slots")) {
+    if (!args.integer("slots", 1, 1024, &value)) return *error = args.error(), false;
+    options->team.slots = static_cast<int>(value);
+  }
+  if (args.has("seed")) {
+    if (!args.integer("seed", 0, (1ll << 53), &value)) return *error = args.error(), false;
+    options->team.seed = static_cast<std::uint64_t>(value);
+  }
+  for (const std::string& kill : args.all("kill")) {
+    KillEvent event;
+    if (!parseKill(kill, &event, error)) return false;
+    options->team.kills.push_back(event);
+  }
+  if (!options->radio && (args.has("share-every") || args.has("slots") || args.has("kill"))) {
+    *error = "--share-every, --slots and --kill need --radio";
+    return false;
+  }
   return parseRobust(args.str("robust", "none"), &options->robust, error);
 }
 
@@ -198,6 +244,8 @@ int cmdRun(int argc, char** argv) {
   args.option("robust");
   args.option("precision");
   args.option("frames");
+  declareRadioOptions(args);
+  args.option("seed");
   if (!args.parse()) {
     std::fprintf(stderr, "ddfsam_sim run: %s\n", args.error().c_str());
     return 2;
@@ -206,10 +254,16 @@ int cmdRun(int argc, char** argv) {
     std::printf(
         "usage: ddfsam_sim run --scenario DIR --out DIR [--method naive|ddf|all] [--robust huber:K|cauchy:K|none]\n"
         "                      [--precision f32|f16|q16] [--frames align|init]\n"
+        "                      [--radio range=M,bw=BYTES_PER_S,mtu=BYTES,loss=P,latency=S [--share-every N]\n"
+        "                       [--slots K] [--kill R@STEP]... [--seed N]]\n"
         "  Solves the scenario directory with each method and writes metrics.json, map_<method>.txt\n"
         "  (lines LANDMARK l x y, robot 0's frame), map_ddf_robot<r>.txt (robot r's neighbourhood map,\n"
         "  its own frame) and report.svg under --out. ddf: blobs at --precision (default q16), frames\n"
-        "  from alignment on shared landmarks (--frames align, default) or frames_init.txt (init).\n");
+        "  from alignment on shared landmarks (--frames align, default) or frames_init.txt (init).\n"
+        "  Without --radio every blob reaches every robot directly; with it the robots run their\n"
+        "  missions together (1 s per step) over the simulated radio, condensing and announcing every\n"
+        "  --share-every steps (default 10), holding K slots (default: the team), robot R dying at\n"
+        "  step STEP; --seed sets the radio's loss draws (default 1).\n");
     return 0;
   }
   if (!args.has("scenario") || !args.has("out") || !args.positionals().empty()) {
@@ -242,6 +296,7 @@ int cmdDefault(int argc, char** argv) {
   args.option("method");
   args.option("precision");
   args.option("frames");
+  declareRadioOptions(args);
   declareGeneratorOptions(args);
   if (!args.parse()) {
     std::fprintf(stderr, "ddfsam_sim: %s\n", args.error().c_str());
@@ -251,6 +306,7 @@ int cmdDefault(int argc, char** argv) {
     std::printf(
         "usage: ddfsam_sim [--out DIR] [--method naive|ddf|all] [--robust huber:K|cauchy:K|none]\n"
         "                  [--precision f32|f16|q16] [--frames align|init] [generator options]\n"
+        "                  [--radio SPEC [--share-every N] [--slots K] [--kill R@STEP]...]\n"
         "  Generates the paper's scenario (5 robots x 200 poses by default) into DIR/scenario, runs every\n"
         "  method on it and writes the results under DIR (default ./ddfsam_out). Generator options:\n%s"
         "  Other commands: ddfsam_sim --help\n",

@@ -81,6 +81,13 @@ bool parseRobust(const std::string& text, factors::RobustKernel* out, std::strin
   return true;
 }
 
+void declareRadioOptions(Args& args) {
+  args.option("radio");
+  args.option("share-every");
+  args.option("slots");
+  args.option("kill");
+}
+
 bool parsePrecision(const std::string& text, wire::Precision* out) {
   if (text == "f32") *out = wire::Precision::kFloat32;
   else if (text == "f16") *out = wire::Precision::kFloat16;

@@ -19,6 +19,10 @@ const char* generatorOptionsHelp();
 /// "huber:K", "cauchy:K" or "none"; false with `*error` otherwise.
 bool parseRobust(const std::string& text, factors::RobustKernel* out, std::string* error);
 
+/// The team-over-radio options of `run` and the default command: --radio, --share-every,
+/// --slots, --kill (repeatable).
+void declareRadioOptions(Args& args);
+
 /// "f32", "f16" or "q16"; false otherwise.
 bool parsePrecision(const std::string& text, wire::Precision* out);
 

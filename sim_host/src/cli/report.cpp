@@ -39,12 +39,20 @@ void writeDdfRobots(FILE* f, const MethodOutcome& o) {
                  "%s\n      {\"id\": %d, \"status\": %s, \"local_ms\": %s, \"condense_ms\": %s, \"encode_ms\": %s, "
                  "\"decode_ms\": %s, \"neighborhood_ms\": %s, \"blob_bytes\": %zu, \"landmarks\": %zu, "
                  "\"landmark_error_aligned\": %s, \"local_iterations\": %u, \"neighborhood_iterations\": %u, "
-                 "\"max_constraint_violation\": %s, \"graphs_fused\": %u, \"graphs_unanchored\": %u}",
+                 "\"max_constraint_violation\": %s, \"graphs_fused\": %u, \"graphs_unanchored\": %u",
                  r == 0 ? "" : ",", robot.id, quoted(statusName(robot.status)).c_str(), num(robot.local_ms).c_str(),
                  num(robot.condense_ms).c_str(), num(robot.encode_ms).c_str(), num(robot.decode_ms).c_str(),
                  num(robot.neighborhood_ms).c_str(), robot.blob_bytes, robot.landmarks.size(),
                  error.ok ? num(error.mean).c_str() : "null", robot.local_iterations, robot.neighborhood_iterations,
                  num(robot.max_constraint_violation).c_str(), robot.graphs_fused, robot.graphs_unanchored);
+    if (o.radio)
+      std::fprintf(f,
+                   ", \"bytes_sent\": %llu, \"bytes_received\": %llu, \"messages_dropped\": %u, \"messages_lost\": %llu, "
+                   "\"slots_held\": %u, \"shares\": %u, \"refreshes\": %u, \"killed_at_step\": %d",
+                   static_cast<unsigned long long>(robot.bytes_sent), static_cast<unsigned long long>(robot.bytes_received),
+                   robot.messages_dropped, static_cast<unsigned long long>(robot.messages_lost), robot.slots_held,
+                   robot.shares, robot.refreshes, robot.killed_at_step);
+    std::fprintf(f, "}");
   }
   std::fprintf(f, "\n    ]");
 }
@@ -71,6 +79,7 @@ bool writeMetricsJson(const std::string& path, const std::string& scenario_dir, 
                  num(o.final_cost).c_str(), o.error_aligned.ok ? num(o.error_aligned.mean).c_str() : "null",
                  o.error_aligned.ok ? num(o.error_aligned.rms).c_str() : "null",
                  o.error_aligned.ok ? num(o.error_aligned.max).c_str() : "null", o.landmarks.size());
+    if (o.radio) std::fprintf(f, ",\n    \"bytes_total\": %llu", static_cast<unsigned long long>(o.bytes_total));
     if (!o.ddf_robots.empty()) writeDdfRobots(f, o);
     std::fprintf(f, "\n  }");
   }

@@ -7,6 +7,7 @@
 #include "ddfsam/core/status.hpp"
 #include "ddfsam_sim/ddf_direct.hpp"
 #include "ddfsam_sim/metrics.hpp"
+#include "ddfsam_sim/radio.hpp"
 #include "ddfsam_sim/scenario.hpp"
 
 namespace ddfsam::sim::cli {
@@ -24,6 +25,10 @@ struct MethodOutcome {
   /// ddf only: every robot's side (its map in its own frame) and that map's error.
   std::vector<DdfRobotOutcome> ddf_robots;
   std::vector<MapError> ddf_robot_errors;
+  /// Runs over the simulated radio: every byte on the air, and the links once per step.
+  bool radio = false;
+  std::uint64_t bytes_total = 0;
+  std::vector<LinkRecord> links;
 };
 
 /// metrics.json: {"scenario", "robots", "<method>": {total_ms, iterations, final_cost,

@@ -1,0 +1,314 @@
+#include "ddfsam_sim/team_runner.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <set>
+
+#include "ddfsam/robot.hpp"
+#include "ddfsam_sim/load_local_map.hpp"
+
+namespace ddfsam::sim {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double msSince(Clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+}
+
+std::uint64_t micros(double seconds) { return static_cast<std::uint64_t>(std::llround(seconds * 1e6)); }
+
+// One robot of the run: its Robot on its own buffer, and how to feed it step by step.
+struct Member {
+  std::vector<unsigned char> buffer;
+  Robot robot;
+  const RobotData* data = nullptr;
+  std::vector<const Odometry*> next;  // next[k]: odometry k -> k + 1
+  std::size_t measurement = 0;        // next measurement to feed
+  bool alive = true;
+  bool has_map = false;
+  int last_refresh_step = -1000000;
+};
+
+// Feeds pose `k` (its odometry from k - 1 first) and the measurements taken there.
+Status feed(Member& m, int k) {
+  if (k > 0) {
+    const Odometry& o = *m.next[k - 1];
+    Mat3 info;
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) info(r, c) = static_cast<Scalar>(o.info[r][c]);
+    const auto added = m.robot.addPose(geometry::Pose2(Scalar(o.delta.x), Scalar(o.delta.y), Scalar(o.delta.theta)), info);
+    if (!added.ok()) return added.status();
+  }
+  const std::vector<BearingRangeMeasurement>& ms = m.data->measurements;
+  for (; m.measurement < ms.size() && ms[m.measurement].pose == k; ++m.measurement) {
+    const BearingRangeMeasurement& b = ms[m.measurement];
+    if (!(b.range > 0)) continue;  // says nothing (the other loaders skip it too)
+    DDF_TRY(m.robot.addBearingRange(static_cast<local::PoseIndex>(k), b.landmark, Scalar(b.bearing), Scalar(b.range),
+                                    Scalar(b.sigma_bearing), Scalar(b.sigma_range)));
+  }
+  return Status::kOk;
+}
+
+bool prepare(const Scenario& scenario, const TeamRunOptions& options, std::vector<std::unique_ptr<Member>>* members,
+             std::string* error) {
+  if (scenario.truth.poses.size() != scenario.robots.size()) {
+    *error = "the radio needs true positions: the scenario has no truth poses for every robot";
+    return false;
+  }
+  std::uint32_t team_landmarks = 1;
+  std::set<int> all_landmarks;
+  for (const RobotData& r : scenario.robots) {
+    team_landmarks = std::max(team_landmarks, configFor(r).max_landmarks);
+    for (const BearingRangeMeasurement& m : r.measurements) all_landmarks.insert(m.landmark);
+  }
+  const int team = static_cast<int>(scenario.robots.size());
+  for (std::size_t r = 0; r < scenario.robots.size(); ++r) {
+    const RobotData& data = scenario.robots[r];
+    if (scenario.truth.poses[r].size() < data.initial.size()) {
+      *error = "robot " + std::to_string(data.id) + ": fewer truth poses than poses";
+      return false;
+    }
+    auto m = std::make_unique<Member>();
+    m->data = &data;
+    m->next.assign(data.initial.size() > 0 ? data.initial.size() - 1 : 0, nullptr);
+    for (const Odometry& o : data.odometry)
+      if (o.from >= 0 && o.to == o.from + 1 && o.to < static_cast<int>(data.initial.size())) m->next[o.from] = &o;
+    for (std::size_t k = 0; k < m->next.size(); ++k)
+      if (m->next[k] == nullptr) {
+        *error = "robot " + std::to_string(data.id) + ": no odometry from pose " + std::to_string(k);
+        return false;
+      }
+    for (std::size_t i = 1; i < data.measurements.size(); ++i)
+      if (data.measurements[i].pose < data.measurements[i - 1].pose) {
+        *error = "robot " + std::to_string(data.id) + ": measurements are not sorted by pose";
+        return false;
+      }
+    RobotConfig config;
+    config.robot_id = static_cast<std::uint16_t>(data.id);
+    config.local = configFor(data);
+    config.local.max_landmarks = team_landmarks;  // one capacity for the whole team
+    config.team_max_landmarks = team_landmarks;
+    config.max_slots = static_cast<std::uint32_t>(options.slots > 0 ? options.slots : team);
+    config.neighborhood_max_landmarks = static_cast<std::uint32_t>(all_landmarks.size());
+    config.precision = options.ddf.precision;
+    config.protocol.mtu = static_cast<std::uint32_t>(options.radio.mtu);
+    config.protocol.announce_interval_us = options.announce_interval_us;
+    // A re-request waits until a server sharing its air among K requesters has had time for a
+    // few fragments each: re-requesting sooner only adds traffic and abandons live transfers.
+    const double fragment_air = double(options.radio.mtu) / options.radio.bandwidth_bytes_per_s;
+    config.protocol.retry_timeout_us =
+        std::max<std::uint64_t>(micros(4 * config.max_slots * fragment_air + 2 * options.radio.latency_s), 500000);
+    m->buffer.assign(Robot::requiredBytes(config), 0);
+    if (m->buffer.empty() || m->robot.init(config, m->buffer.data(), m->buffer.size()) != Status::kOk) {
+      *error = "robot " + std::to_string(data.id) + ": cannot configure a Robot for it";
+      return false;
+    }
+    m->robot.localMap().setRobustKernel(options.ddf.robust);
+    members->push_back(std::move(m));
+  }
+  for (const KillEvent& kill : options.kills) {
+    bool found = false;
+    for (const RobotData& r : scenario.robots) found = found || r.id == kill.robot;
+    if (!found) {
+      *error = "--kill " + std::to_string(kill.robot) + "@" + std::to_string(kill.step) + ": no such robot";
+      return false;
+    }
+  }
+  return true;
+}
+
+void refresh(Member& m, const TeamRunOptions& options, DdfRobotOutcome* out, int step) {
+  const Clock::time_point start = Clock::now();
+  const Status st = m.robot.refreshNeighborhood(options.ddf.neighborhood);
+  out->neighborhood_ms = msSince(start);
+  m.last_refresh_step = step;
+  ++out->refreshes;
+  const neighborhood::NeighborhoodMap& map = m.robot.neighborhoodMap();
+  out->status = st;
+  if (st != Status::kOk && st != Status::kNotFound) {
+    out->message = "robot " + std::to_string(m.data->id) + ": neighbourhood solve: " + statusName(st);
+    return;
+  }
+  if (st != Status::kOk) return;  // no own graph yet
+  m.has_map = true;
+  out->message.clear();
+  out->neighborhood_iterations = map.summary().iterations;
+  out->neighborhood_cost = double(map.summary().final_cost);
+  out->max_constraint_violation = double(map.summary().max_constraint_violation);
+  out->graphs_fused = map.summary().graphs_fused;
+  out->graphs_unanchored = map.summary().graphs_unanchored;
+  out->landmarks.clear();
+  for (std::uint32_t k = 0; k < map.numLandmarks(); ++k)
+    out->landmarks.push_back(LandmarkTruth{map.landmarkId(k), double(map.landmarkAt(k).x), double(map.landmarkAt(k).y)});
+  out->frames.clear();
+  for (std::uint32_t g = 0; g < map.numGraphs(); ++g) {
+    const neighborhood::FrameInfo info = map.frame(g);
+    if (info.state == neighborhood::FrameState::kUnanchored) continue;
+    out->frames.push_back(FramePose{info.robot_id, PoseXYT{double(info.frame.x()), double(info.frame.y()), double(info.frame.theta())}});
+  }
+}
+
+void recordSlots(const Robot& robot, DdfRobotOutcome* out) {
+  const comms::SlotCache& slots = robot.protocol().slots();
+  out->slots_held = slots.count();
+  out->slots.clear();
+  for (std::uint32_t i = 0; i < slots.count(); ++i)
+    out->slots.push_back(DdfRobotOutcome::HeldSlot{slots.slot(i).robot_id, slots.slot(i).sequence, slots.slot(i).timestamp});
+  if (const comms::Slot* own = slots.find(robot.id())) out->last_sequence = own->sequence;
+}
+
+std::uint64_t fnv1a(std::uint64_t hash, const std::uint8_t* bytes, std::size_t n) {
+  for (std::size_t i = 0; i < n; ++i) hash = (hash ^ bytes[i]) * 1099511628211ull;
+  return hash;
+}
+
+}  // namespace
+
+bool parseKill(const std::string& text, KillEvent* out, std::string* error) {
+  const std::size_t at = text.find('@');
+  auto integer = [](const std::string& s, int* v) {
+    if (s.empty() || s.size() > 9 || s.find_first_not_of("0123456789") != std::string::npos) return false;
+    *v = std::stoi(s);
+    return true;
+  };
+  KillEvent kill;
+  if (at == std::string::npos || !integer(text.substr(0, at), &kill.robot) || !integer(text.substr(at + 1), &kill.step)) {
+    if (error != nullptr) *error = "--kill expects ROBOT@STEP (two non-negative integers), got '" + text + "'";
+    return false;
+  }
+  *out = kill;
+  return true;
+}
+
+TeamRunResult runDdfTeam(const Scenario& scenario, const TeamRunOptions& options) {
+  TeamRunResult result;
+  result.air_hash = 1469598103934665603ull;
+  std::string error;
+  if (options.share_every < 1 || options.ticks_per_step < 1 || !(options.step_seconds > 0) ||
+      !(options.drain_seconds >= 0) || !validateRadioParams(options.radio, &error)) {
+    result.status = Status::kInvalidArgument;
+    result.message = error.empty() ? "bad team run options" : error;
+    return result;
+  }
+  std::vector<std::unique_ptr<Member>> members;
+  if (!prepare(scenario, options, &members, &result.message)) {
+    result.status = Status::kInvalidArgument;
+    return result;
+  }
+  const int n = static_cast<int>(members.size());
+  result.robots.resize(members.size());
+  int mission_steps = 0;
+  for (int r = 0; r < n; ++r) {
+    result.robots[r].id = members[r]->data->id;
+    mission_steps = std::max(mission_steps, static_cast<int>(members[r]->data->initial.size()));
+  }
+  const int total_steps = mission_steps + static_cast<int>(std::ceil(options.drain_seconds / options.step_seconds));
+  Radio radio(n, options.radio, options.seed);
+  radio.setLinkLogEnabled(true);
+  std::vector<std::uint8_t> out(options.radio.mtu);
+  const double tick = options.step_seconds / options.ticks_per_step;
+
+  auto deliver = [&](double now) {
+    for (const Delivery& d : radio.deliverUntil(now)) {
+      Member& m = *members[d.receiver];
+      if (m.alive) (void)m.robot.onMessage(Span<const std::uint8_t>(d.bytes.data(), d.bytes.size()), micros(now));
+    }
+  };
+
+  for (int step = 0; step < total_steps; ++step) {
+    const double t = step * options.step_seconds;
+    for (const KillEvent& kill : options.kills) {
+      if (kill.step != step) continue;
+      for (int r = 0; r < n; ++r) {
+        if (members[r]->data->id != kill.robot || !members[r]->alive) continue;
+        deliver(t);  // what was due before the death still arrives
+        radio.setAlive(r, false);
+        members[r]->alive = false;
+        result.robots[r].killed_at_step = step;
+        recordSlots(members[r]->robot, &result.robots[r]);
+      }
+    }
+    for (int r = 0; r < n; ++r) {
+      Member& m = *members[r];
+      DdfRobotOutcome& o = result.robots[r];
+      const int poses = static_cast<int>(m.data->initial.size());
+      if (!m.alive || step >= poses) continue;
+      const Status fed = feed(m, step);
+      if (fed != Status::kOk) {
+        o.status = fed;
+        o.message = "robot " + std::to_string(m.data->id) + ": step " + std::to_string(step) + ": " + statusName(fed);
+        m.alive = false;  // it cannot go on; it stays on the air as a dead node would not
+        radio.setAlive(r, false);
+        continue;
+      }
+      if ((step + 1) % options.share_every != 0 && step != poses - 1) continue;
+      Clock::time_point start = Clock::now();
+      const Status optimized = m.robot.optimizeLocal();
+      o.local_ms = msSince(start);
+      o.local_iterations = m.robot.lastLocalSummary().iterations;
+      if (optimized != Status::kOk) continue;  // keep the previous blob; try again next time
+      start = Clock::now();
+      if (m.robot.publish(micros(t)) == Status::kOk) {
+        o.condense_ms = msSince(start);
+        o.blob_bytes = m.robot.ownBlobBytes();
+        ++o.shares;
+      }
+    }
+    for (int r = 0; r < n; ++r) {
+      const std::vector<PoseXYT>& truth = scenario.truth.poses[r];
+      const PoseXYT& p = truth[std::min<std::size_t>(static_cast<std::size_t>(step), truth.size() - 1)];
+      radio.setPosition(r, p.x, p.y);
+    }
+    radio.recordLinks(t);
+    for (int k = 0; k < options.ticks_per_step; ++k) {
+      const double now = t + k * tick;
+      deliver(now);
+      for (int r = 0; r < n; ++r) {
+        Member& m = *members[r];
+        // Keep the transmitter busy until the next tick: messages queue behind each other.
+        while (m.alive && radio.transmitterFreeAt(r) < now + tick) {
+          std::size_t written = 0;
+          if (m.robot.tick(micros(now), Span<std::uint8_t>(out.data(), out.size()), &written) != Status::kOk || written == 0)
+            break;
+          if (radio.send(r, out.data(), written, now)) result.air_hash = fnv1a(result.air_hash, out.data(), written);
+        }
+      }
+    }
+    // A changed neighbourhood is re-solved, at most once per share period (and at the end).
+    for (int r = 0; r < n; ++r) {
+      Member& m = *members[r];
+      if (m.alive && m.robot.neighborhoodStale() && step - m.last_refresh_step >= options.share_every)
+        refresh(m, options, &result.robots[r], step);
+    }
+  }
+  result.mission_seconds = total_steps * options.step_seconds;
+  for (int r = 0; r < n; ++r) {
+    Member& m = *members[r];
+    DdfRobotOutcome& o = result.robots[r];
+    if (m.alive && m.robot.neighborhoodStale()) refresh(m, options, &o, total_steps);
+    if (m.alive) recordSlots(m.robot, &o);
+    const RadioNodeCounters& counters = radio.counters(r);
+    o.bytes_sent = counters.bytes_sent;
+    o.bytes_received = counters.bytes_received;
+    o.messages_lost = counters.messages_lost;
+    o.messages_dropped = m.robot.protocol().stats().messages_dropped;
+    for (std::uint32_t k = 0; k < m.robot.localMap().numPoses(); ++k) {
+      const geometry::Pose2 p = m.robot.localMap().pose(k).value();
+      o.local_poses.push_back(PoseXYT{double(p.x()), double(p.y()), double(p.theta())});
+    }
+    if (!m.has_map && o.status == Status::kOk) {
+      o.status = Status::kNotFound;
+      o.message = "robot " + std::to_string(m.data->id) + ": never had a neighbourhood map (no blob of its own)";
+    }
+    if (o.status != Status::kOk && result.status == Status::kOk) result.status = o.status;
+  }
+  result.bytes_total = radio.bytesTotal();
+  result.links = radio.linkLog();
+  return result;
+}
+
+}  // namespace ddfsam::sim
