@@ -6,7 +6,7 @@
 //   - a hard constraint per copy: F_i^-1 (x) l_j - l^i_j = 0 (factors/frame_constraint.hpp).
 // solve() initializes the frames by rigid alignment on shared landmarks (robot by robot, in order
 // of overlap; or from guesses the caller supplies), then runs constrained Levenberg-Marquardt
-// (constrained_solver.md in docs/ explains the elimination and the merit function). All memory
+// (docs/neighborhood.md explains the elimination and the merit function). All memory
 // comes from the caller's buffer (requiredBytes(config)); nothing is allocated afterwards.
 #pragma once
 
