@@ -79,6 +79,7 @@ MethodOutcome runDdf(const Scenario& scenario, const RunOptions& options) {
     result.robots = std::move(run.robots);
     o.bytes_total = run.bytes_total;
     o.links = std::move(run.links);
+    o.mission_seconds = run.mission_seconds;
     o.radio = true;
   } else {
     result = runDdfDirect(scenario, ddf_options);

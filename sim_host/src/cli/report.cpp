@@ -57,6 +57,43 @@ void writeDdfRobots(FILE* f, const MethodOutcome& o) {
   std::fprintf(f, "\n    ]");
 }
 
+// Links over time: one row per robot pair, a bar wherever the pair was linked (the runner records
+// the links once per step, so consecutive records merge into one interval).
+void writeLinkStrip(FILE* f, const MethodOutcome& o, const Scenario& scenario, double ox, double oy, double width) {
+  const std::size_t n = scenario.robots.size();
+  const double t_end = std::max(o.mission_seconds, 1e-9);
+  double step = t_end;  // the smallest gap between two distinct record times
+  for (std::size_t i = 1; i < o.links.size(); ++i)
+    if (o.links[i].time > o.links[i - 1].time) step = std::min(step, o.links[i].time - o.links[i - 1].time);
+  const double label_w = 60, plot_w = width - label_w;
+  auto X = [&](double t) { return ox + label_w + plot_w * t / t_end; };
+  std::fprintf(f, "<text x=\"%.1f\" y=\"%.1f\" font-size=\"14\">links over time (0 - %.0f s; bars: in radio range)</text>\n",
+               ox, oy + 16, t_end);
+  std::size_t row = 0;
+  for (std::size_t a = 0; a < n; ++a)
+    for (std::size_t b = a + 1; b < n; ++b, ++row) {
+      const double y = oy + 30 + 14.0 * double(row);
+      std::fprintf(f, "<text x=\"%.1f\" y=\"%.1f\" font-size=\"11\">%d-%d</text>\n", ox, y + 10, scenario.robots[a].id,
+                   scenario.robots[b].id);
+      double start = -1, last = -1;
+      auto flush = [&]() {
+        if (start >= 0)
+          std::fprintf(f, "<rect x=\"%.1f\" y=\"%.1f\" width=\"%.1f\" height=\"10\" fill=\"#4a7\"/>\n", X(start), y,
+                       std::max(1.0, X(last + step) - X(start)));
+      };
+      for (const LinkRecord& l : o.links) {
+        if (l.a != int(a) || l.b != int(b)) continue;
+        if (start >= 0 && l.time - last > 1.5 * step) {
+          flush();
+          start = -1;
+        }
+        if (start < 0) start = l.time;
+        last = l.time;
+      }
+      flush();
+    }
+}
+
 }  // namespace
 
 bool writeMetricsJson(const std::string& path, const std::string& scenario_dir, const Scenario& scenario,
@@ -118,7 +155,12 @@ bool writeReportSvg(const std::string& path, const Scenario& scenario, const std
   const double panel = 560, legend_h = 110;
   const double scale = panel / std::max(x1 - x0, y1 - y0);
   const std::size_t panels = std::max<std::size_t>(1, outcomes.size());
-  const double width = panel * panels + 20 * (panels + 1), height = panel + legend_h + 40;
+  const MethodOutcome* radio = nullptr;  // the first run over the radio draws the links strip
+  for (const MethodOutcome& o : outcomes)
+    if (o.radio && radio == nullptr) radio = &o;
+  const std::size_t n = scenario.robots.size();
+  const double strip_h = radio != nullptr ? 50.0 + 14.0 * double(n * (n - 1) / 2) : 0.0;
+  const double width = panel * panels + 20 * (panels + 1), height = panel + legend_h + 40 + strip_h;
   FILE* f = std::fopen(path.c_str(), "w");
   if (f == nullptr) return false;
   std::fprintf(f, "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"%.0f\" height=\"%.0f\" font-family=\"sans-serif\">\n",
@@ -181,6 +223,7 @@ bool writeReportSvg(const std::string& path, const Scenario& scenario, const std
                  rx, rrow, kColours[r % 8], rx + 28, rrow + 4, scenario.robots[r].id);
   }
   std::fprintf(f, "<text x=\"30\" y=\"%.1f\" font-size=\"12\" fill=\"#555\">all in robot 0's frame; estimates as solved (no alignment)</text>\n", ry + 44);
+  if (radio != nullptr) writeLinkStrip(f, *radio, scenario, 20, panel + legend_h + 40, width - 40);
   std::fprintf(f, "</svg>\n");
   return std::fclose(f) == 0;
 }

@@ -29,6 +29,7 @@ struct MethodOutcome {
   bool radio = false;
   std::uint64_t bytes_total = 0;
   std::vector<LinkRecord> links;
+  double mission_seconds = 0;
 };
 
 /// metrics.json: {"scenario", "robots", "<method>": {total_ms, iterations, final_cost,
