@@ -62,6 +62,9 @@ check "run ddf over the radio" 0 "${sim[@]}" run --scenario "$work/sc" --out "$w
 for key in '"bytes_total"' '"bytes_sent"' '"bytes_received"' '"messages_dropped"' '"slots_held"' '"killed_at_step": 20'; do
   contains "metrics.json (radio)" "$work/out5/metrics.json" "$key"
 done
+check "run all over the radio" 0 "${sim[@]}" run --scenario "$work/sc" --out "$work/out6" --radio range=40,bw=8000 --share-every 10
+contains "metrics.json (naive over radio)" "$work/out6/metrics.json" '"records_held"'
+[ "$(grep -c '"bytes_total"' "$work/out6/metrics.json")" -eq 2 ] || { echo "FAIL: bytes_total for both methods"; failures=$((failures + 1)); }
 check "bad --radio" 2 "${sim[@]}" run --scenario "$work/sc" --out "$work/o" --radio range=-1
 check "bad --radio key" 2 "${sim[@]}" run --scenario "$work/sc" --out "$work/o" --radio power=3
 check "bad --kill" 2 "${sim[@]}" run --scenario "$work/sc" --out "$work/o" --radio range=30 --kill 1-20

@@ -6,6 +6,7 @@
 
 #include "ddfsam_sim/ddf_direct.hpp"
 #include "ddfsam_sim/metrics.hpp"
+#include "ddfsam_sim/naive.hpp"
 #include "ddfsam_sim/scenario.hpp"
 #include "ddfsam_sim/team_runner.hpp"
 
@@ -176,4 +177,30 @@ TEST_CASE("Team runner: bad options and kill specs are refused with a message", 
     CHECK_FALSE(parseKill(bad, &kill, &error));
     CHECK(error.find("ROBOT@STEP") != std::string::npos);
   }
+}
+
+TEST_CASE("Naive over the radio: every robot receives every measurement and solves the full graph", "[sim][team]") {
+  Scenario scenario = smallTeam(3, 30, 13);
+  placeOnALine(&scenario, 20);
+  TeamRunOptions options = fastRadio();
+  options.radio.range_m = 25;  // a chain: robot 1 relays between 0 and 2
+  options.radio.loss = 0.2;
+  const NaiveTeamResult run = runNaiveTeam(scenario, options);
+  REQUIRE(run.status == Status::kOk);
+  const NaiveResult reference = solveNaive(scenario);
+  REQUIRE(reference.status == Status::kOk);
+  for (const NaiveRobotOutcome& robot : run.robots) {
+    INFO("robot " << robot.id);
+    CHECK(robot.records_held == robot.records_total);
+    CHECK(robot.messages_dropped == 0);
+    REQUIRE(robot.landmarks.size() == reference.landmarks.size());
+    // Records travel as float32: the solve moves by the rounding, far below the map error.
+    for (std::size_t k = 0; k < robot.landmarks.size(); ++k) {
+      CHECK(std::fabs(robot.landmarks[k].x - reference.landmarks[k].x) < 1e-3);
+      CHECK(std::fabs(robot.landmarks[k].y - reference.landmarks[k].y) < 1e-3);
+    }
+  }
+  CHECK(run.bytes_total > 0);
+  const NaiveTeamResult again = runNaiveTeam(scenario, options, false);
+  CHECK(again.air_hash == run.air_hash);
 }

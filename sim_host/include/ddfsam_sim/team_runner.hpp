@@ -50,4 +50,37 @@ struct TeamRunResult {
 /// Runs DDF-SAM over the radio. Needs truth poses for every robot (they place the radio).
 TeamRunResult runDdfTeam(const Scenario& scenario, const TeamRunOptions& options);
 
+/// One robot of the naive baseline over the radio: what it received, and its solve of it.
+struct NaiveRobotOutcome {
+  int id = 0;
+  Status status = Status::kOk;
+  std::string message;
+  std::uint64_t bytes_sent = 0;
+  std::uint64_t bytes_received = 0;
+  std::uint64_t messages_dropped = 0;     ///< malformed
+  std::uint64_t messages_lost = 0;        ///< copies to it the radio lost
+  std::size_t records_held = 0;           ///< raw measurements (odometry + bearing-range) it holds
+  std::size_t records_total = 0;          ///< ... of the whole team's mission
+  double solve_ms = 0;                    ///< its naive solve of what it holds, at the end
+  unsigned iterations = 0;
+  double final_cost = 0;
+  int killed_at_step = -1;
+  std::vector<LandmarkTruth> landmarks;   ///< robot 0's frame (the naive gauge), by id
+};
+
+struct NaiveTeamResult {
+  Status status = Status::kOk;
+  std::string message;
+  std::vector<NaiveRobotOutcome> robots;  ///< in scenario order
+  std::uint64_t bytes_total = 0;
+  std::uint64_t air_hash = 0;
+  double mission_seconds = 0;
+};
+
+/// The naive baseline in the same runner: every raw measurement flooded to every robot and
+/// relayed (naive_flood.hpp) over the same radio, timing, kills and seed as runDdfTeam, so the
+/// bytes compare fairly; at the end every robot alive solves the whole graph it holds
+/// (`solve_every_robot` false: only the first robot, for speed).
+NaiveTeamResult runNaiveTeam(const Scenario& scenario, const TeamRunOptions& options, bool solve_every_robot = true);
+
 }  // namespace ddfsam::sim

@@ -31,11 +31,50 @@ struct RunOptions {
   TeamRunOptions team;           // --radio, --share-every, --slots, --kill, --seed
 };
 
+// Naive over the radio: every raw measurement flooded and relayed; each robot then solves what it
+// holds. The method line shows robot 0's solve, the slowest robot's solve time and the mean error.
+MethodOutcome runNaiveOverRadio(const Scenario& scenario, const RunOptions& options) {
+  std::printf("[naive] over the radio: every measurement flooded to every robot ...\n");
+  std::fflush(stdout);
+  TeamRunOptions team = options.team;
+  team.ddf.robust = options.robust;
+  NaiveTeamResult run = runNaiveTeam(scenario, team);
+  MethodOutcome o;
+  o.name = "naive";
+  o.status = run.status;
+  o.radio = true;
+  o.bytes_total = run.bytes_total;
+  o.mission_seconds = run.mission_seconds;
+  if (!run.message.empty()) std::fprintf(stderr, "[naive] %s\n", run.message.c_str());
+  double error_sum = 0;
+  int error_count = 0;
+  for (const NaiveRobotOutcome& robot : run.robots) {
+    o.total_ms = std::max(o.total_ms, robot.solve_ms);
+    const MapError error = landmarkErrorAligned(robot.landmarks, scenario.truth.landmarks);
+    o.naive_robot_errors.push_back(error);
+    if (error.ok) error_sum += error.mean, ++error_count;
+    if (robot.status != Status::kOk)
+      std::fprintf(stderr, "[naive] robot %d: %s %s\n", robot.id, statusName(robot.status), robot.message.c_str());
+  }
+  if (!run.robots.empty()) {
+    o.landmarks = run.robots.front().landmarks;
+    o.iterations = run.robots.front().iterations;
+    o.final_cost = run.robots.front().final_cost;
+  }
+  if (error_count > 0) {
+    o.error_aligned = o.naive_robot_errors.front();
+    o.error_aligned.mean = error_sum / error_count;
+  }
+  o.naive_robots = std::move(run.robots);
+  return o;
+}
+
 MethodOutcome runNaive(const Scenario& scenario, const RunOptions& options) {
   std::size_t poses = 0;
   for (const RobotData& r : scenario.robots) poses += r.initial.size();
   std::printf("[naive] solving %zu robots, %zu poses in one graph ...\n", scenario.robots.size(), poses);
   std::fflush(stdout);
+  if (options.radio) return runNaiveOverRadio(scenario, options);
   NaiveOptions naive_options;
   naive_options.robust = options.robust;
   const NaiveResult result = solveNaive(scenario, naive_options);
@@ -156,6 +195,8 @@ void printSummary(const std::vector<MethodOutcome>& outcomes) {
   }
   for (const MethodOutcome& o : outcomes)
     if (!o.ddf_robots.empty()) printDdfRobots(o);
+  for (const MethodOutcome& o : outcomes)
+    if (o.radio) std::printf("\n%-6s bytes on the air: %llu\n", o.name.c_str(), static_cast<unsigned long long>(o.bytes_total));
 }
 
 int runScenario(const Scenario& scenario, const RunOptions& options) {

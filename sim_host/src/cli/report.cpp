@@ -57,6 +57,25 @@ void writeDdfRobots(FILE* f, const MethodOutcome& o) {
   std::fprintf(f, "\n    ]");
 }
 
+// "robots" of a naive run over the radio.
+void writeNaiveRobots(FILE* f, const MethodOutcome& o) {
+  std::fprintf(f, ",\n    \"robots\": [");
+  for (std::size_t r = 0; r < o.naive_robots.size(); ++r) {
+    const NaiveRobotOutcome& robot = o.naive_robots[r];
+    const MapError& error = o.naive_robot_errors[r];
+    std::fprintf(f,
+                 "%s\n      {\"id\": %d, \"status\": %s, \"bytes_sent\": %llu, \"bytes_received\": %llu, "
+                 "\"messages_dropped\": %llu, \"messages_lost\": %llu, \"records_held\": %zu, \"records_total\": %zu, "
+                 "\"solve_ms\": %s, \"landmarks\": %zu, \"landmark_error_aligned\": %s, \"killed_at_step\": %d}",
+                 r == 0 ? "" : ",", robot.id, quoted(statusName(robot.status)).c_str(),
+                 static_cast<unsigned long long>(robot.bytes_sent), static_cast<unsigned long long>(robot.bytes_received),
+                 static_cast<unsigned long long>(robot.messages_dropped), static_cast<unsigned long long>(robot.messages_lost),
+                 robot.records_held, robot.records_total, num(robot.solve_ms).c_str(), robot.landmarks.size(),
+                 error.ok ? num(error.mean).c_str() : "null", robot.killed_at_step);
+  }
+  std::fprintf(f, "\n    ]");
+}
+
 // Links over time: one row per robot pair, a bar wherever the pair was linked (the runner records
 // the links once per step, so consecutive records merge into one interval).
 void writeLinkStrip(FILE* f, const MethodOutcome& o, const Scenario& scenario, double ox, double oy, double width) {
@@ -118,6 +137,7 @@ bool writeMetricsJson(const std::string& path, const std::string& scenario_dir, 
                  o.error_aligned.ok ? num(o.error_aligned.max).c_str() : "null", o.landmarks.size());
     if (o.radio) std::fprintf(f, ",\n    \"bytes_total\": %llu", static_cast<unsigned long long>(o.bytes_total));
     if (!o.ddf_robots.empty()) writeDdfRobots(f, o);
+    if (!o.naive_robots.empty()) writeNaiveRobots(f, o);
     std::fprintf(f, "\n  }");
   }
   std::fprintf(f, "\n}\n");

@@ -8,6 +8,7 @@
 #include "ddfsam_sim/ddf_direct.hpp"
 #include "ddfsam_sim/metrics.hpp"
 #include "ddfsam_sim/radio.hpp"
+#include "ddfsam_sim/team_runner.hpp"
 #include "ddfsam_sim/scenario.hpp"
 
 namespace ddfsam::sim::cli {
@@ -30,6 +31,9 @@ struct MethodOutcome {
   std::uint64_t bytes_total = 0;
   std::vector<LinkRecord> links;
   double mission_seconds = 0;
+  /// naive over the radio: every robot's side and the error of its solve.
+  std::vector<NaiveRobotOutcome> naive_robots;
+  std::vector<MapError> naive_robot_errors;
 };
 
 /// metrics.json: {"scenario", "robots", "<method>": {total_ms, iterations, final_cost,
