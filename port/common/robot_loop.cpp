@@ -87,7 +87,8 @@ StepCounts RobotLoop::step(std::uint64_t now) {
     }
   }
   // 3. Keep the neighbourhood map fresh.
-  if (config_.refresh_when_stale && robot_->neighborhoodStale() &&
+  // (Before the robot's first share there is no own graph, no gauge: nothing to refresh.)
+  if (config_.refresh_when_stale && robot_->ownBlobBytes() != 0 && robot_->neighborhoodStale() &&
       (!ever_refreshed_ || now - last_refresh_ >= config_.min_refresh_interval_us)) {
     counts.refreshed = true;
     counts.refresh_status = refreshNow(now);

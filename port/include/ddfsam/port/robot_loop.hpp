@@ -3,8 +3,9 @@
 //   1. drains received datagrams (up to a budget) into robot.onMessage(),
 //   2. sends what robot.tick() has due (up to a budget; a datagram the link refuses with
 //      DDFSAM_PORT_AGAIN is kept and offered first on the next step, never lost in between),
-//   3. calls robot.refreshNeighborhood() when robot.neighborhoodStale() and the last refresh is
-//      at least min_refresh_interval_us old.
+//   3. calls robot.refreshNeighborhood() when robot.neighborhoodStale() (and the robot has shared
+//      once: before that there is no own graph to fix the gauge) and the last refresh is at least
+//      min_refresh_interval_us old.
 // Measurements and share() stay with the caller: only it knows when the robot moved and when a
 // new condensed graph is worth its bytes. No heap, no exceptions: the two datagram buffers come
 // from the caller (bufferBytes()), the RobotLoop object itself is a few dozen bytes.
