@@ -85,7 +85,7 @@ TEST_CASE("comms messages: the documented byte layout", "[comms][messages]") {
     std::vector<AnnounceEntry> entries(2);
     entries[0] = {3, 0x0A0B0C0Du, 0x0102030405060708ull, 1000};
     entries[1] = {9, 1, 2, 77};
-    Bytes expect = {0xC1, 0x01, 0x05, 0x00, 0xFF, 0xFF, 0x02};
+    Bytes expect = {0xC2, 0x01, 0x05, 0x00, 0xFF, 0xFF, 0x02};
     le(expect, 3, 2), le(expect, 0x0A0B0C0Du, 4), le(expect, 0x0102030405060708ull, 8), le(expect, 1000, 4);
     le(expect, 9, 2), le(expect, 1, 4), le(expect, 2, 8), le(expect, 77, 4);
     expect = sealed(expect);
@@ -115,7 +115,7 @@ TEST_CASE("comms messages: the documented byte layout", "[comms][messages]") {
     r.first = 1;
     const std::uint8_t ok_bitmap[2] = {0x05, 0x01};  // fragments 1 + {0, 2, 8} = 1, 3, 9
     r.bitmap = Span<const std::uint8_t>(ok_bitmap, 2);
-    Bytes expect = {0xC1, 0x02, 0x08, 0x00, 0x04, 0x00};
+    Bytes expect = {0xC2, 0x02, 0x08, 0x00, 0x04, 0x00};
     le(expect, 4, 2), le(expect, 0x11223344u, 4), le(expect, 300, 4), le(expect, 30, 2), le(expect, 1, 2);
     expect.push_back(2), expect.push_back(0x05), expect.push_back(0x01);
     expect = sealed(expect);
@@ -140,19 +140,28 @@ TEST_CASE("comms messages: the documented byte layout", "[comms][messages]") {
   SECTION("DATA") {
     DataBuilder b(65, 30, 2);  // last of 3 fragments: 5 bytes
     CHECK(b.payload.size() == 5);
-    Bytes expect = {0xC1, 0x03, 0x07, 0x00, 0x02, 0x00};
+    Bytes expect = {0xC2, 0x03, 0x07, 0x00, 0xFF, 0xFF};  // broadcast, as the protocol sends DATA
     le(expect, 7, 2), le(expect, 0x01020304u, 4), le(expect, 0x1122334455667788ull, 8), le(expect, 65, 4);
     le(expect, 30, 2), le(expect, 2, 2), le(expect, 3, 2);
     expect.insert(expect.end(), b.payload.begin(), b.payload.end());
     expect = sealed(expect);
     CHECK(expect.size() == kDataFixedBytes + 5);
-    CHECK(encodeD(7, 2, b.data) == expect);
+    CHECK(encodeD(7, kBroadcastId, b.data) == expect);
     Message m;
     REQUIRE(decodeMessage(Span<const std::uint8_t>(expect.data(), expect.size()), &m) == Status::kOk);
     CHECK(m.type == MessageType::kData);
+    CHECK(m.sender == 7);
+    CHECK(m.destination == kBroadcastId);
     CHECK(m.data.index == 2);
     CHECK(m.data.count == 3);
     CHECK(Bytes(m.data.payload.begin(), m.data.payload.end()) == b.payload);
+    // Addressed to one robot it is the same but for the destination.
+    Bytes addressed = Bytes(expect.begin(), expect.end() - 4);
+    addressed[4] = 0x02, addressed[5] = 0x00;
+    addressed = sealed(addressed);
+    CHECK(encodeD(7, 2, b.data) == addressed);
+    REQUIRE(decodeMessage(Span<const std::uint8_t>(addressed.data(), addressed.size()), &m) == Status::kOk);
+    CHECK(m.destination == 2);
   }
   CHECK(kMinMtu == 35);
   CHECK(fragmentCount(60, 30) == 2);
@@ -209,8 +218,8 @@ TEST_CASE("comms messages: out-of-range fields are refused by encoder and decode
   CHECK(why(request(2, 70000, 1, 0, {})) == MessageError::kBadField);      // 70000 fragments
   CHECK(why(request(kBroadcastId, 100, 10, 0, {})) == MessageError::kBadAddress);
   const auto data = [&](std::uint16_t dest, std::uint32_t length, std::uint16_t fb, std::uint16_t index,
-                        std::uint16_t count, std::size_t payload) {
-    Bytes b = header(3, 1, dest);
+                        std::uint16_t count, std::size_t payload, std::uint16_t sender = 1) {
+    Bytes b = header(3, sender, dest);
     le(b, 2, 2), le(b, 1, 4), le(b, 5, 8), le(b, length, 4), le(b, fb, 2), le(b, index, 2), le(b, count, 2);
     b.insert(b.end(), payload, 0x55);
     return sealed(b);
@@ -222,7 +231,9 @@ TEST_CASE("comms messages: out-of-range fields are refused by encoder and decode
   CHECK(why(data(2, 25, 10, 3, 3, 5)) == MessageError::kBadField);  // index past the count
   CHECK(why(data(2, 25, 10, 2, 4, 5)) == MessageError::kBadField);  // count disagrees with length
   CHECK(why(data(2, 25, 0, 0, 1, 25)) == MessageError::kBadField);
-  CHECK(why(data(kBroadcastId, 25, 10, 2, 3, 5)) == MessageError::kBadAddress);
+  CHECK(why(data(kBroadcastId, 25, 10, 2, 3, 5)) == MessageError::kNone);  // DATA is broadcast
+  CHECK(why(data(kBroadcastId, 25, 10, 2, 3, 5, kBroadcastId)) == MessageError::kBadAddress);
+  CHECK(why(data(2, 25, 10, 2, 3, 5, kBroadcastId)) == MessageError::kBadAddress);
   {
     Bytes b = header(4, 1, 2);
     le(b, 0, 8);
@@ -236,10 +247,11 @@ TEST_CASE("comms messages: out-of-range fields are refused by encoder and decode
     CHECK(why(sealed(b)) == MessageError::kBadLength);
   }
   CHECK(why(Bytes{}) == MessageError::kTruncated);
-  CHECK(why(Bytes(9, 0xC1)) == MessageError::kTruncated);
-  {
+  CHECK(why(Bytes(9, 0xC2)) == MessageError::kTruncated);
+  CHECK(kProtocolByte == 0xC2);
+  for (const std::uint8_t other : {0xC1, 0xC3, 0x00}) {  // version 1 (unicast DATA), a future one, garbage
     Bytes b = announce(1, kBroadcastId, 1, 2, 10);
-    b[0] = 0xC2;  // a future version
+    b[0] = other;
     CHECK(why(sealed(Bytes(b.begin(), b.end() - 4))) == MessageError::kBadVersion);
   }
   // Encoders refuse what the decoder would.
@@ -258,8 +270,9 @@ TEST_CASE("comms messages: out-of-range fields are refused by encoder and decode
         Status::kOk);
   CHECK(written == 29);
   DataBuilder d(25, 10, 1);
-  CHECK(encodeData(1, kBroadcastId, d.data, Span<std::uint8_t>(out.data(), out.size()), &written) ==
+  CHECK(encodeData(kBroadcastId, kBroadcastId, d.data, Span<std::uint8_t>(out.data(), out.size()), &written) ==
         Status::kInvalidArgument);
+  CHECK(encodeData(1, kBroadcastId, d.data, Span<std::uint8_t>(out.data(), out.size()), &written) == Status::kOk);
   d.data.count = 2;
   CHECK(encodeData(1, 2, d.data, Span<std::uint8_t>(out.data(), out.size()), &written) == Status::kInvalidArgument);
   Message m;
@@ -284,6 +297,7 @@ TEST_CASE("comms messages: every single-byte corruption and every truncation is 
   messages.push_back(encodeR(3, 1, r));
   messages.push_back(encodeD(3, 1, DataBuilder(40, 16, 1).data));
   messages.push_back(encodeD(3, 1, DataBuilder(40, 16, 2).data));
+  messages.push_back(encodeD(3, kBroadcastId, DataBuilder(40, 16, 0).data));
   for (const Bytes& original : messages) {
     REQUIRE(why(original) == MessageError::kNone);
     for (std::size_t i = 0; i < original.size(); ++i)

@@ -112,7 +112,7 @@ MessageError check(Span<const std::uint8_t> in, Message* m) {
     }
     case MessageType::kData: {
       if (size < kDataFixedBytes) return MessageError::kBadLength;
-      if (m->sender == kBroadcastId || m->destination == kBroadcastId) return MessageError::kBadAddress;
+      if (m->sender == kBroadcastId) return MessageError::kBadAddress;  // any destination: DATA is for all
       Data& d = m->data;
       d.robot_id = getU16(b);
       d.sequence = getU32(b + 2);
@@ -226,7 +226,7 @@ Status encodeRequest(std::uint16_t sender, std::uint16_t destination, const Requ
 Status encodeData(std::uint16_t sender, std::uint16_t destination, const Data& data, Span<std::uint8_t> out,
                   std::size_t* written) {
   if (written != nullptr) *written = 0;
-  if (sender == kBroadcastId || destination == kBroadcastId || !validData(data)) return Status::kInvalidArgument;
+  if (sender == kBroadcastId || !validData(data)) return Status::kInvalidArgument;
   const std::size_t size = kDataFixedBytes + data.payload.size();
   DDF_TRY(prepare(out, size, written));
   std::uint8_t* p = out.data();

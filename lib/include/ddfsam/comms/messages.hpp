@@ -12,13 +12,15 @@
 
 namespace ddfsam::comms {
 
-/// First byte of every message: high nibble 0xC ("comms"), low nibble the protocol version (1).
-constexpr std::uint8_t kProtocolByte = 0xC1;
+/// First byte of every message: high nibble 0xC ("comms"), low nibble the protocol version (2).
+/// Version 2 has the byte layout of version 1; it broadcasts DATA, which a version-1 decoder
+/// refuses (bad_address), hence the new number: the two versions do not talk to each other.
+constexpr std::uint8_t kProtocolByte = 0xC2;
 
 enum class MessageType : std::uint8_t {
   kAnnounce = 1,  ///< broadcast: (robot, sequence, timestamp, length) of slots the sender holds
   kRequest = 2,   ///< to one peer: fragments of one (robot, sequence) wanted
-  kData = 3,      ///< to the requester: one fragment of one blob
+  kData = 3,      ///< broadcast (or to one robot): one fragment of one blob, for whoever wants it
 };
 
 /// Every message: 6 header bytes, a body, the 4-byte CRC-32C of everything before it.
@@ -86,7 +88,7 @@ enum class MessageError : std::uint8_t {
   kBadChecksum,
   kBadType,
   kBadLength,    ///< size disagrees with the type's layout (or its count / bitmap length)
-  kBadAddress,   ///< sender is the broadcast id; ANNOUNCE not broadcast, or REQUEST/DATA broadcast
+  kBadAddress,   ///< sender is the broadcast id; ANNOUNCE not broadcast, or REQUEST broadcast
   kBadField,     ///< a field out of range (see docs/protocol.md, "Validation")
 };
 
@@ -112,6 +114,8 @@ AnnounceEntry announceEntry(const Message& message, std::uint32_t i);
                                     std::size_t* written);
 [[nodiscard]] Status encodeRequest(std::uint16_t sender, std::uint16_t destination, const Request& request,
                                    Span<std::uint8_t> out, std::size_t* written);
+/// DATA: `destination` is kBroadcastId as the Protocol sends it (a robot id is legal too; any
+/// robot that wants the blob uses the fragment whatever its destination).
 [[nodiscard]] Status encodeData(std::uint16_t sender, std::uint16_t destination, const Data& data,
                                 Span<std::uint8_t> out, std::size_t* written);
 
