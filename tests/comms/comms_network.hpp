@@ -1,8 +1,9 @@
 // A tiny in-test radio for comms::Protocol: N robots (ids 1..N) on a fixed adjacency, time in
 // 1 ms steps. Every message a robot emits is heard by each neighbour independently (a broadcast
-// medium: addressed messages reach the others too, who ignore them), optionally lost, duplicated
+// medium: addressed messages reach the others too, who overhear them), optionally lost, duplicated
 // or delayed by a few steps (which reorders), all from one seeded splitmix generator, so a run
-// is a deterministic function of its parameters. It also hashes every emitted byte.
+// is a deterministic function of its parameters. It also hashes every emitted byte and counts the
+// DATA each robot puts on the air.
 #pragma once
 
 #include <catch2/catch.hpp>
@@ -59,7 +60,7 @@ inline std::uint64_t fnv1a(std::uint64_t h, const Bytes& b) {
 class Network {
  public:
   Network(std::size_t n, const ddfsam::comms::ProtocolConfig& base, const RadioParams& radio)
-      : radio_(radio), rng_(radio.seed), links_(n, std::vector<bool>(n, false)) {
+      : radio_(radio), rng_(radio.seed), links_(n, std::vector<bool>(n, false)), data_bytes_(n, 0), data_sent_(n, 0) {
     for (std::size_t i = 0; i < n; ++i) {
       auto node = std::make_unique<Node>();
       ddfsam::comms::ProtocolConfig c = base;
@@ -81,12 +82,19 @@ class Network {
   std::size_t size() const { return nodes_.size(); }
   std::uint64_t now() const { return now_; }
 
-  /// Publishes robot (i + 1)'s blob `sequence` now and remembers it as that robot's latest.
+  /// Publishes robot (i + 1)'s blob `sequence` now (of `size` bytes, or blobOf()'s size) and
+  /// remembers it as that robot's latest.
   void publish(std::size_t i, std::uint32_t sequence, std::size_t size = 0) {
     const std::uint16_t robot = static_cast<std::uint16_t>(i + 1);
     const Bytes blob = blobOf(robot, sequence, size);
     REQUIRE(at(i).publishOwn(sequence, timestampOf(robot, sequence), span(blob), now_) == ddfsam::Status::kOk);
     latest_[robot] = sequence;
+    sizes_[{robot, sequence}] = size;  // 0: blobOf() picks it (and draws differently)
+  }
+  /// The blob robot `robot` published as `sequence` (empty if it did not).
+  Bytes original(std::uint16_t robot, std::uint32_t sequence) const {
+    const auto it = sizes_.find({robot, sequence});
+    return it == sizes_.end() ? Bytes() : blobOf(robot, sequence, it->second);
   }
   static std::uint64_t timestampOf(std::uint16_t robot, std::uint32_t sequence) {
     return 1000000ull * sequence + robot;
@@ -106,6 +114,10 @@ class Network {
         const Bytes message(out.begin(), out.begin() + static_cast<std::ptrdiff_t>(written));
         hash_ = fnv1a(hash_, message);
         ++emitted_;
+        if (message[1] == static_cast<std::uint8_t>(ddfsam::comms::MessageType::kData)) {
+          data_bytes_[i] += message.size();
+          ++data_sent_[i];
+        }
         for (std::size_t j = 0; j < nodes_.size(); ++j) {
           if (!links_[i][j]) continue;
           if (radio_.loss > 0 && rng_.uniform() < radio_.loss) continue;
@@ -147,7 +159,7 @@ class Network {
       const ddfsam::comms::Slot* s = at(i).slots().find(r);
       const auto it = latest_.find(r);
       if (s == nullptr || it == latest_.end() || s->sequence != it->second) return false;
-      if (Bytes(s->blob().begin(), s->blob().end()) != blobOf(r, it->second)) return false;
+      if (Bytes(s->blob().begin(), s->blob().end()) != original(r, it->second)) return false;
     }
     return true;
   }
@@ -157,12 +169,20 @@ class Network {
       for (std::uint32_t k = 0; k < at(i).slots().count(); ++k) {
         const ddfsam::comms::Slot& s = at(i).slots().slot(k);
         INFO("robot " << i + 1 << " slot of robot " << s.robot_id << " sequence " << s.sequence);
-        REQUIRE(Bytes(s.blob().begin(), s.blob().end()) == blobOf(s.robot_id, s.sequence));
+        REQUIRE(Bytes(s.blob().begin(), s.blob().end()) == original(s.robot_id, s.sequence));
         REQUIRE(s.timestamp == timestampOf(s.robot_id, s.sequence));
       }
   }
   std::uint64_t hash() const { return hash_; }
   std::uint64_t emitted() const { return emitted_; }
+  /// DATA messages robot i emitted, and their bytes.
+  std::uint64_t dataSent(std::size_t i) const { return data_sent_[i]; }
+  std::uint64_t dataBytes(std::size_t i) const { return data_bytes_[i]; }
+  std::uint64_t dataBytesTotal() const {
+    std::uint64_t sum = 0;
+    for (std::uint64_t b : data_bytes_) sum += b;
+    return sum;
+  }
 
  private:
   struct Node {
@@ -179,7 +199,10 @@ class Network {
   std::vector<std::vector<bool>> links_;
   std::vector<std::unique_ptr<Node>> nodes_;
   std::vector<Flight> in_flight_;
+  std::vector<std::uint64_t> data_bytes_;
+  std::vector<std::uint64_t> data_sent_;
   std::map<std::uint16_t, std::uint32_t> latest_;
+  std::map<std::pair<std::uint16_t, std::uint32_t>, std::size_t> sizes_;
   std::uint64_t now_ = 0;
   std::uint64_t hash_ = 0xCBF29CE484222325ull;
   std::uint64_t emitted_ = 0;

@@ -341,9 +341,17 @@ TEST_CASE("comms Protocol: stale, unservable and excess requests serve nothing",
   const Bytes from2(msg.begin(), msg.begin() + static_cast<std::ptrdiff_t>(n));
   REQUIRE(encodeRequest(3, 1, r, Span<std::uint8_t>(msg.data(), msg.size()), &n) == Status::kOk);
   const Bytes from3(msg.begin(), msg.begin() + static_cast<std::ptrdiff_t>(n));
+  // The same blob cut finer (a robot with a smaller mtu) is another entry.
+  r.fragment_bytes = static_cast<std::uint16_t>(a.protocol.fragmentBytes() - 1);
+  REQUIRE(encodeRequest(4, 1, r, Span<std::uint8_t>(msg.data(), msg.size()), &n) == Status::kOk);
+  const Bytes finer(msg.begin(), msg.begin() + static_cast<std::ptrdiff_t>(n));
+  r.fragment_bytes = static_cast<std::uint16_t>(a.protocol.fragmentBytes());
   REQUIRE(a.protocol.onMessage(span(from2), 1) == Status::kOk);
   REQUIRE(a.protocol.onMessage(span(from3), 1) == Status::kOk);
-  CHECK(a.protocol.stats().requests_received == 1);
+  CHECK(a.protocol.stats().requests_received == 2);
+  CHECK(a.protocol.stats().requests_merged == 1);  // robots 2 and 3 share one entry
+  CHECK(a.protocol.outboundActive() == 1);
+  REQUIRE(a.protocol.onMessage(span(finer), 1) == Status::kOk);
   CHECK(a.protocol.stats().requests_busy == 1);  // the table holds one
   // The slot changes before anything was served: nothing goes out for sequence 1.
   const Bytes newer = blobOf(1, 2, 100);
@@ -521,14 +529,37 @@ TEST_CASE("comms Protocol: requiredBytes is exact at any buffer alignment", "[co
       Protocol p;
       REQUIRE(p.init(c, buffer, required) == Status::kOk);
       CHECK(p.bytesUsed() <= required);
-      // Use every table: a full-size own blob, every inbound and outbound transfer busy.
+      // Use every table: a full-size own blob, every inbound and outbound transfer busy. An
+      // outbound entry serves one blob whoever asks, so the other entries need other blobs: full-
+      // size ones of other robots, overheard fragment by fragment (timestamp 0: the oldest).
       const Bytes blob = blobOf(1, 1, c.max_blob_bytes);
       REQUIRE(p.publishOwn(1, 1, span(blob), 0) == Status::kOk);
       Bytes out(c.mtu);
       std::size_t n = 0;
+      std::vector<std::uint16_t> served = {c.own_robot_id};
+      for (std::uint16_t other = 40; served.size() < c.max_outbound && served.size() < c.max_slots && c.max_inbound > 0;
+           ++other) {
+        const Bytes theirs = blobOf(other, 1, c.max_blob_bytes);
+        Data d;
+        d.robot_id = other;
+        d.sequence = 1;
+        d.timestamp = 0;
+        d.length = c.max_blob_bytes;
+        d.fragment_bytes = static_cast<std::uint16_t>(p.fragmentBytes());
+        d.count = static_cast<std::uint16_t>(fragmentCount(d.length, d.fragment_bytes));
+        for (std::uint16_t f = 0; f < d.count; ++f) {
+          d.index = f;
+          d.payload = span(theirs).subspan(std::size_t{f} * d.fragment_bytes,
+                                           fragmentPayloadBytes(d.length, d.fragment_bytes, f));
+          REQUIRE(encodeData(other, kBroadcastId, d, Span<std::uint8_t>(out.data(), out.size()), &n) == Status::kOk);
+          REQUIRE(p.onMessage(Span<const std::uint8_t>(out.data(), n), 0) == Status::kOk);
+        }
+        REQUIRE(p.slots().find(other) != nullptr);
+        served.push_back(other);
+      }
       for (std::uint32_t r = 0; r < c.max_outbound; ++r) {
         Request q;
-        q.robot_id = c.own_robot_id;
+        q.robot_id = served[r % served.size()];
         q.sequence = 1;
         q.length = c.max_blob_bytes;
         q.fragment_bytes = static_cast<std::uint16_t>(p.fragmentBytes());
@@ -536,7 +567,7 @@ TEST_CASE("comms Protocol: requiredBytes is exact at any buffer alignment", "[co
                               Span<std::uint8_t>(out.data(), out.size()), &n) == Status::kOk);
         REQUIRE(p.onMessage(Span<const std::uint8_t>(out.data(), n), 0) == Status::kOk);
       }
-      CHECK(p.outboundActive() == c.max_outbound);
+      CHECK(p.outboundActive() == std::min<std::uint32_t>(c.max_outbound, static_cast<std::uint32_t>(served.size())));
       for (std::uint32_t r = 0; r < c.max_inbound; ++r) {
         const std::vector<AnnounceEntry> e = {{static_cast<std::uint16_t>(20 + r), 1, 1, c.max_blob_bytes}};
         REQUIRE(encodeAnnounce(30, Span<const AnnounceEntry>(e.data(), 1), Span<std::uint8_t>(out.data(), out.size()),

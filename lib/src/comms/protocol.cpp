@@ -97,7 +97,7 @@ Status Protocol::init(Arena& arena, const ProtocolConfig& config) {
   if (announce_per_message_ > kMaxAnnounceEntries) announce_per_message_ = kMaxAnnounceEntries;
   const std::size_t window = config.mtu - kRequestFixedBytes;
   request_window_bytes_ = static_cast<std::uint32_t>(window < 255 ? window : 255);
-  for (std::uint32_t i = 0; i < config.max_inbound; ++i) inbound_[i].active = false;
+  for (std::uint32_t i = 0; i < config.max_inbound; ++i) inbound_[i].active = inbound_[i].resumable = false;
   for (std::uint32_t i = 0; i < config.max_outbound; ++i) outbound_[i].active = false;
   for (std::uint32_t i = 0; i < config.max_slots; ++i) rejected_[i].used = false;
   rejected_next_ = 0;
@@ -143,7 +143,7 @@ Status Protocol::onMessage(Span<const std::uint8_t> bytes, std::uint64_t now) {
     ++stats_.messages_dropped;
     return Status::kInvalidArgument;
   }
-  if (m.sender == config_.own_robot_id || (m.destination != kBroadcastId && m.destination != config_.own_robot_id)) {
+  if (m.sender == config_.own_robot_id) {
     ++stats_.messages_ignored;
     return Status::kOk;
   }
@@ -151,58 +151,104 @@ Status Protocol::onMessage(Span<const std::uint8_t> bytes, std::uint64_t now) {
     case MessageType::kAnnounce:
       for (std::uint32_t i = 0; i < m.announce_count; ++i) considerAnnounced(announceEntry(m, i), m.sender, now);
       break;
-    case MessageType::kRequest: serveRequest(m.sender, m.request); break;
-    case MessageType::kData: acceptFragment(m.data, now); break;
+    case MessageType::kRequest:
+      if (m.destination == config_.own_robot_id) {
+        serveRequest(m.request);
+      } else {  // for another server (or a broadcast REQUEST, which the decoder refuses): not ours to serve
+        ++stats_.messages_ignored;
+        overheardRequest(m.destination, m.request, now);
+      }
+      break;
+    case MessageType::kData: acceptFragment(m.sender, m.data, now); break;  // whoever it was addressed to
   }
   return Status::kOk;
 }
 
-void Protocol::considerAnnounced(const AnnounceEntry& e, std::uint16_t peer, std::uint64_t now) {
+bool Protocol::wanted(std::uint16_t robot, std::uint32_t sequence, std::uint64_t timestamp,
+                      std::uint32_t length) const {
   // Our own blob only ever comes from publishOwn(); anything else is never requested either.
-  if (e.robot_id == config_.own_robot_id || e.length > config_.max_blob_bytes) return;
-  if (cache_.wouldAccept(e.robot_id, e.sequence, e.timestamp) != Status::kOk) return;
+  if (robot == config_.own_robot_id || length > config_.max_blob_bytes) return false;
+  if (cache_.wouldAccept(robot, sequence, timestamp) != Status::kOk) return false;
   for (std::uint32_t i = 0; i < config_.max_slots; ++i)
-    if (rejected_[i].used && rejected_[i].robot == e.robot_id && rejected_[i].sequence == e.sequence) return;
-  Inbound* slot = nullptr;
+    if (rejected_[i].used && rejected_[i].robot == robot && rejected_[i].sequence == sequence) return false;
+  return true;
+}
+
+// At most one transfer per robot is active: a newer sequence takes over its entry.
+Protocol::Inbound* Protocol::transferOf(std::uint16_t robot) {
+  for (std::uint32_t i = 0; i < config_.max_inbound; ++i)
+    if (inbound_[i].active && inbound_[i].robot == robot) return &inbound_[i];
+  return nullptr;
+}
+
+// A free entry for (robot, sequence): the one an abandoned transfer of that very blob left (its
+// fragments are still there), else one no abandoned transfer holds, else any free one.
+Protocol::Inbound* Protocol::freeInbound(std::uint16_t robot, std::uint32_t sequence) {
+  Inbound* best = nullptr;
+  int best_rank = 3;
   for (std::uint32_t i = 0; i < config_.max_inbound; ++i) {
     Inbound& t = inbound_[i];
-    if (!t.active || t.robot != e.robot_id) continue;
-    if (t.sequence > e.sequence) return;  // already fetching something newer
-    if (t.sequence == e.sequence) {
-      // Covered. A transfer that has stalled turns to the latest announcer (its first server
-      // may have moved away); the fragments are cut the same whoever serves them.
-      if (t.retries > 0 && t.timestamp == e.timestamp && t.length == e.length) t.peer = peer;
-      return;
+    if (t.active) continue;
+    const int rank = !t.resumable ? 1 : (t.robot == robot && t.sequence == sequence ? 0 : 2);
+    if (rank < best_rank) {
+      best = &t;
+      best_rank = rank;
     }
-    slot = &t;  // an older sequence: this one supersedes it
-    break;
   }
-  if (slot == nullptr)
-    for (std::uint32_t i = 0; i < config_.max_inbound && slot == nullptr; ++i)
-      if (!inbound_[i].active) slot = &inbound_[i];
-  if (slot == nullptr) {
-    ++stats_.transfers_deferred;  // the announce repeats; we ask then
-    return;
-  }
-  Inbound& t = *slot;
+  return best;
+}
+
+void Protocol::startTransfer(Inbound& t, std::uint16_t robot, std::uint16_t peer, std::uint32_t sequence,
+                             std::uint64_t timestamp, std::uint32_t length, bool request, std::uint64_t now) {
+  // The fragments an abandoned transfer of the same blob got stay (its peer went quiet; they are
+  // the same bytes whoever sends them, and the validator sees the whole blob anyway).
+  const bool resume = t.resumable && t.robot == robot && t.sequence == sequence && t.timestamp == timestamp &&
+                      t.length == length;
+  t.resumable = false;
   t.active = true;
-  t.request_due = true;
-  t.request_all = true;
-  t.robot = e.robot_id;
+  t.request_due = request;
+  t.request_all = request;
+  t.postponed = false;
+  t.owed = false;
+  t.robot = robot;
   t.peer = peer;
-  t.sequence = e.sequence;
-  t.timestamp = e.timestamp;
-  t.length = e.length;
-  t.count = fragmentCount(e.length, fragment_bytes_);
-  t.received = 0;
+  t.sequence = sequence;
+  t.timestamp = timestamp;
+  t.length = length;
+  t.count = fragmentCount(length, fragment_bytes_);
   t.retries = 0;
   t.cursor = 0;
   t.last_activity = now;
-  std::memset(t.have, 0, (t.count + 7) / 8);
+  if (!resume) {
+    t.received = 0;
+    std::memset(t.have, 0, (t.count + 7) / 8);
+  }
   ++stats_.transfers_started;
 }
 
-void Protocol::serveRequest(std::uint16_t requester, const Request& r) {
+void Protocol::considerAnnounced(const AnnounceEntry& e, std::uint16_t peer, std::uint64_t now) {
+  if (!wanted(e.robot_id, e.sequence, e.timestamp, e.length)) return;
+  Inbound* slot = transferOf(e.robot_id);
+  if (slot != nullptr) {
+    if (slot->sequence > e.sequence) return;  // already fetching something newer
+    if (slot->sequence == e.sequence) {
+      // Covered. A transfer that has stalled turns to the latest announcer (its first server
+      // may have moved away); the fragments are cut the same whoever serves them.
+      if (slot->retries > 0 && slot->timestamp == e.timestamp && slot->length == e.length) slot->peer = peer;
+      return;
+    }
+    // An older sequence: this one supersedes it.
+  } else {
+    slot = freeInbound(e.robot_id, e.sequence);
+  }
+  if (slot == nullptr) {
+    ++stats_.transfers_deferred;  // the announce repeats (and its DATA may be overheard): we ask then
+    return;
+  }
+  startTransfer(*slot, e.robot_id, peer, e.sequence, e.timestamp, e.length, true, now);
+}
+
+void Protocol::serveRequest(const Request& r) {
   const Slot* held = cache_.find(r.robot_id);
   const std::uint32_t count = fragmentCount(r.length, r.fragment_bytes);
   if (held == nullptr || held->sequence != r.sequence || held->length() != r.length ||
@@ -210,22 +256,28 @@ void Protocol::serveRequest(std::uint16_t requester, const Request& r) {
     ++stats_.requests_unservable;
     return;
   }
+  // One entry per blob (and fragment size), whoever asks: every requester's wants are merged
+  // into it, and each fragment goes out once, broadcast, for all of them.
   Outbound* o = nullptr;
-  for (std::uint32_t i = 0; i < config_.max_outbound && o == nullptr; ++i) {
+  for (std::uint32_t i = 0; i < config_.max_outbound; ++i) {
     Outbound& t = outbound_[i];
-    if (t.active && t.requester == requester && t.robot == r.robot_id) o = &t;
+    if (!t.active || t.robot != r.robot_id) continue;
+    if (t.sequence != r.sequence) {
+      t.active = false;  // an older sequence the slot no longer holds: nothing stale is sent
+    } else if (t.fragment_bytes == r.fragment_bytes && o == nullptr) {
+      o = &t;  // (the length agrees: both match the held slot)
+    }
   }
-  if (o != nullptr && (o->sequence != r.sequence || o->fragment_bytes != r.fragment_bytes)) o->active = false;
-  if (o == nullptr || !o->active) {
-    if (o == nullptr)
-      for (std::uint32_t i = 0; i < config_.max_outbound && o == nullptr; ++i)
-        if (!outbound_[i].active) o = &outbound_[i];
+  if (o != nullptr) {
+    ++stats_.requests_merged;
+  } else {
+    for (std::uint32_t i = 0; i < config_.max_outbound && o == nullptr; ++i)
+      if (!outbound_[i].active) o = &outbound_[i];
     if (o == nullptr) {
       ++stats_.requests_busy;  // the requester retries after its timeout
       return;
     }
     o->active = true;
-    o->requester = requester;
     o->robot = r.robot_id;
     o->sequence = r.sequence;
     o->length = r.length;
@@ -248,17 +300,54 @@ void Protocol::serveRequest(std::uint16_t requester, const Request& r) {
     for (std::uint32_t i = 0; i < 8 * r.bitmap.size(); ++i)
       if (testBit(r.bitmap.data(), i)) want(r.first + i);  // decodeMessage() bounded these by count
   }
-  // Restart the sweep so that re-requested fragments below the cursor go out too, in order.
-  o->cursor = 0;
+  // The cursor stays: the sweep goes on where it was and wraps around to what was asked below it,
+  // so robots already listening get the rest first and nothing wanted is sent twice in a round.
 }
 
-void Protocol::acceptFragment(const Data& d, std::uint64_t now) {
-  Inbound* t = nullptr;
-  for (std::uint32_t i = 0; i < config_.max_inbound && t == nullptr; ++i)
-    if (inbound_[i].active && inbound_[i].robot == d.robot_id && inbound_[i].sequence == d.sequence) t = &inbound_[i];
-  if (t == nullptr) {
-    ++stats_.fragments_unsolicited;
+namespace {
+// Whether REQUEST r names fragment f.
+bool names(const Request& r, std::uint32_t f) {
+  if (f < r.first) return false;
+  if (r.bitmap.empty()) return true;
+  const std::uint32_t k = f - r.first;
+  return k < 8 * r.bitmap.size() && testBit(r.bitmap.data(), k);
+}
+}  // namespace
+
+void Protocol::overheardRequest(std::uint16_t server, const Request& r, std::uint64_t now) {
+  // Another robot asks `server` for a blob we are fetching from that server too: its answer is
+  // broadcast, so our own REQUEST (or re-request) can wait one timeout if theirs names every
+  // fragment we miss. At most once between two fragments of progress, so a REQUEST that is
+  // never answered (or a peer that keeps asking) delays us by one timeout, not for ever.
+  Inbound* t = transferOf(r.robot_id);
+  if (t == nullptr || t->postponed || t->peer != server || t->sequence != r.sequence || t->length != r.length ||
+      r.fragment_bytes != fragment_bytes_)
     return;
+  for (std::uint32_t f = 0; f < t->count; ++f)
+    if (!testBit(t->have, f) && !names(r, f)) return;
+  t->postponed = true;
+  t->owed = t->request_due;
+  t->request_due = false;
+  t->last_activity = now;
+  ++stats_.requests_postponed;
+}
+
+void Protocol::acceptFragment(std::uint16_t sender, const Data& d, std::uint64_t now) {
+  Inbound* t = transferOf(d.robot_id);
+  if (t == nullptr || t->sequence != d.sequence) {
+    // DATA of a blob we are not fetching. If we want it, it starts a transfer, passively (no
+    // REQUEST until the fragments stop coming; then the sender is asked for what is missing), in
+    // a free entry or in place of the transfer of an older sequence of that robot. Only fragments
+    // cut to our size fit our tables.
+    Inbound* slot = t == nullptr ? freeInbound(d.robot_id, d.sequence) : (t->sequence < d.sequence ? t : nullptr);
+    if (slot == nullptr || d.fragment_bytes != fragment_bytes_ ||
+        !wanted(d.robot_id, d.sequence, d.timestamp, d.length)) {
+      ++stats_.fragments_unsolicited;
+      return;
+    }
+    startTransfer(*slot, d.robot_id, sender, d.sequence, d.timestamp, d.length, false, now);
+    ++stats_.transfers_overheard;
+    t = slot;
   }
   if (d.timestamp != t->timestamp || d.length != t->length || d.fragment_bytes != fragment_bytes_ ||
       d.count != t->count) {
@@ -275,6 +364,8 @@ void Protocol::acceptFragment(const Data& d, std::uint64_t now) {
   ++t->received;
   ++stats_.fragments_received;
   t->retries = 0;
+  t->postponed = false;
+  t->owed = false;  // the retry timer asks for whatever is still missing when the fragments stop
   t->last_activity = now;
   if (t->received == t->count) complete(*t, now);
 }
@@ -307,8 +398,16 @@ void Protocol::checkTimeouts(std::uint64_t now) {
   for (std::uint32_t i = 0; i < config_.max_inbound; ++i) {
     Inbound& t = inbound_[i];
     if (!t.active || t.request_due || elapsed(t.last_activity, now) < config_.retry_timeout_us) continue;
+    if (t.owed) {  // a REQUEST put off for another robot's: its answer did not come, ours goes now
+      t.owed = false;
+      t.request_due = true;
+      t.cursor = 0;
+      t.request_all = t.received == 0;
+      continue;
+    }
     if (t.retries >= config_.max_retries) {
       t.active = false;
+      t.resumable = true;  // its fragments wait for a restart of the same blob
       ++stats_.transfers_abandoned;
       continue;
     }
@@ -366,11 +465,12 @@ bool Protocol::emitRequest(std::uint64_t now, Span<std::uint8_t> out, std::size_
     r.length = t.length;
     r.fragment_bytes = static_cast<std::uint16_t>(fragment_bytes_);
     std::uint8_t bitmap[255];
-    if (t.request_all) {
+    if (t.request_all && t.received == 0) {
       r.first = 0;
       t.request_all = false;
       t.request_due = false;
     } else {
+      t.request_all = false;  // fragments overheard meanwhile: ask only for the missing ones
       std::uint32_t first = t.cursor;
       while (first < t.count && testBit(t.have, first)) ++first;
       if (first >= t.count) {  // nothing (more) missing
@@ -415,10 +515,15 @@ bool Protocol::emitData(Span<std::uint8_t> out, std::size_t* written) {
       o.active = false;
       continue;
     }
-    std::uint32_t f = o.cursor;
-    while (f < o.count && !testBit(o.want, f)) ++f;
-    DDF_ASSERT(f < o.count);  // pending > 0 whenever active
-    if (f >= o.count) {
+    // The next wanted fragment at or after the cursor, wrapping around.
+    std::uint32_t f = o.cursor < o.count ? o.cursor : 0;
+    std::uint32_t looked = 0;
+    while (looked < o.count && !testBit(o.want, f)) {
+      ++looked;
+      f = f + 1 < o.count ? f + 1 : 0;
+    }
+    DDF_ASSERT(looked < o.count);  // pending > 0 whenever active
+    if (looked >= o.count) {
       o.active = false;
       continue;
     }
@@ -432,7 +537,7 @@ bool Protocol::emitData(Span<std::uint8_t> out, std::size_t* written) {
     d.count = static_cast<std::uint16_t>(o.count);
     d.payload = held->blob().subspan(static_cast<std::size_t>(f) * o.fragment_bytes,
                                      fragmentPayloadBytes(o.length, o.fragment_bytes, f));
-    const Status st = encodeData(config_.own_robot_id, o.requester, d, out, written);
+    const Status st = encodeData(config_.own_robot_id, kBroadcastId, d, out, written);
     DDF_ASSERT(st == Status::kOk);
     if (st != Status::kOk) return false;
     clearBit(o.want, f);

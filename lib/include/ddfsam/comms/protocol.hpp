@@ -4,6 +4,9 @@
 //
 // The Protocol owns its SlotCache (laid out in the same buffer; requiredBytes() includes it) and
 // serves every slot it holds, not only its own, so blobs travel across robots that never meet.
+// The radio is a broadcast medium and the protocol uses it: DATA goes to everyone, a server sends
+// each wanted fragment of a blob once per round however many robots asked for it, and every
+// robot that wants the blob takes the fragments it hears, asked for or not.
 // Blobs are opaque: an optional validator decides whether a complete blob may enter the cache.
 #pragma once
 
@@ -34,7 +37,8 @@ struct ProtocolConfig {
   /// mtu - 34 bytes). Blobs announced larger than this are never requested.
   std::uint32_t max_blob_bytes = 8192;
   std::uint32_t max_inbound = 2;      ///< blobs reassembled at once (each a max_blob_bytes buffer); 0: never request
-  std::uint32_t max_outbound = 4;     ///< requests served at once; 0: never serve
+  /// Blobs served at once (one entry per blob, whatever the number of requesters); 0: never serve
+  std::uint32_t max_outbound = 4;
   std::uint64_t announce_interval_us = 1000000;  ///< period of the ANNOUNCE rounds (>= 1)
   std::uint64_t retry_timeout_us = 200000;       ///< no progress for this long: re-request (>= 1)
   /// Re-requests in a row without progress before a transfer is abandoned (a fragment that
@@ -52,20 +56,26 @@ struct ProtocolStats {
   std::uint32_t messages_received = 0;  ///< onMessage() calls, whatever became of them
   std::uint64_t bytes_received = 0;     ///< their bytes
   std::uint32_t messages_dropped = 0;   ///< failed decodeMessage(): no state changed
-  std::uint32_t messages_ignored = 0;   ///< addressed to another robot, or carrying our own id as sender
+  std::uint32_t messages_ignored = 0;   ///< carrying our own id as sender, or a REQUEST to another robot
+                                        ///< (which may still postpone ours: requests_postponed)
   std::uint32_t announces_sent = 0;
   std::uint32_t requests_sent = 0;      ///< first requests and re-requests
-  std::uint32_t fragments_sent = 0;     ///< DATA messages
+  std::uint32_t fragments_sent = 0;     ///< DATA messages (broadcast)
   std::uint32_t requests_received = 0;  ///< REQUESTs to us that were queued for serving
+  std::uint32_t requests_merged = 0;    ///< ... of which joined an entry already serving that blob
   std::uint32_t requests_unservable = 0;  ///< REQUESTs for a (robot, sequence, length) we do not hold
                                           ///< (any more), or cut finer than our mtu / tables allow
   std::uint32_t requests_busy = 0;      ///< REQUESTs dropped because the outbound table was full
-  std::uint32_t fragments_received = 0;   ///< new fragments stored into a transfer
+  std::uint32_t requests_postponed = 0;  ///< our REQUESTs put off because we heard another robot ask the
+                                        ///< same server for every fragment we miss (the answer is broadcast)
+  std::uint32_t fragments_received = 0;   ///< new fragments stored into a transfer (asked for or overheard)
   std::uint32_t fragments_duplicate = 0;  ///< fragments already held (harmless)
   std::uint32_t fragments_mismatched = 0;  ///< DATA whose robot and sequence match a transfer but whose
                                            ///< timestamp, length, fragment size or count do not
-  std::uint32_t fragments_unsolicited = 0;  ///< DATA for no current transfer (late, stale or unasked)
+  std::uint32_t fragments_unsolicited = 0;  ///< DATA for no current transfer that could not start one
+                                            ///< (a blob we hold or do not want, or no free entry)
   std::uint32_t transfers_started = 0;
+  std::uint32_t transfers_overheard = 0;  ///< ... of which started by an overheard DATA, not an ANNOUNCE
   std::uint32_t transfers_deferred = 0;   ///< wanted blobs not requested because the inbound table was full
   std::uint32_t transfers_abandoned = 0;  ///< max_retries re-requests in a row without progress
   std::uint32_t retries = 0;              ///< re-request rounds (each sends one or more REQUESTs)
@@ -101,7 +111,7 @@ class Protocol {
 
   /// Writes the next due message into `out` (at most mtu bytes) and sets *written to its size, or
   /// to 0 when nothing is due before `now`. Call it while the radio can take more. Priority: an
-  /// ANNOUNCE round, then REQUESTs, then DATA (round robin over served requests). `out` must
+  /// ANNOUNCE round, then REQUESTs, then DATA (round robin over the blobs being served). `out` must
   /// hold at least mtu bytes (kInvalidArgument otherwise, or for a null written).
   [[nodiscard]] Status poll(std::uint64_t now, Span<std::uint8_t> out, std::size_t* written);
 
@@ -123,9 +133,12 @@ class Protocol {
   struct Inbound {
     bool active = false;
     bool request_due = false;  // poll() owes this transfer REQUEST(s)
-    bool request_all = false;  // ... and the next is the first: "all from 0"
+    bool request_all = false;  // ... and the next is the first: "all from 0" (if nothing arrived yet)
+    bool postponed = false;    // a REQUEST was put off since the last progress (at most once)
+    bool owed = false;         // ... and it never went out: it is due when the timeout passes
+    bool resumable = false;    // inactive, abandoned: its fragments are kept for a restart of that blob
     std::uint16_t robot = 0;
-    std::uint16_t peer = 0;    // where REQUESTs go: the latest announcer of this blob
+    std::uint16_t peer = 0;    // where REQUESTs go: the announcer, or the sender of an overheard DATA
     std::uint32_t sequence = 0;
     std::uint64_t timestamp = 0;
     std::uint32_t length = 0;
@@ -142,23 +155,28 @@ class Protocol {
     std::uint16_t robot = 0;
     std::uint32_t sequence = 0;
   };
-  struct Outbound {
+  struct Outbound {  // one blob being served, to every robot that asked for it
     bool active = false;
-    std::uint16_t requester = 0;
     std::uint16_t robot = 0;
     std::uint32_t sequence = 0;
     std::uint32_t length = 0;
     std::uint32_t fragment_bytes = 0;
     std::uint32_t count = 0;
     std::uint32_t pending = 0;  // bits set in `want`
-    std::uint32_t cursor = 0;   // next index to look at: fragments go out in increasing order
-    std::uint8_t* want = nullptr;
+    std::uint32_t cursor = 0;   // next index to look at: a carousel, increasing and wrapping around
+    std::uint8_t* want = nullptr;  // the union of every requester's wants not yet sent
   };
 
   Status layOut(Arena& arena, const ProtocolConfig& config);
+  bool wanted(std::uint16_t robot, std::uint32_t sequence, std::uint64_t timestamp, std::uint32_t length) const;
+  Inbound* transferOf(std::uint16_t robot);
+  Inbound* freeInbound(std::uint16_t robot, std::uint32_t sequence);
+  void startTransfer(Inbound& t, std::uint16_t robot, std::uint16_t peer, std::uint32_t sequence,
+                     std::uint64_t timestamp, std::uint32_t length, bool request, std::uint64_t now);
   void considerAnnounced(const AnnounceEntry& entry, std::uint16_t peer, std::uint64_t now);
-  void serveRequest(std::uint16_t requester, const Request& request);
-  void acceptFragment(const Data& data, std::uint64_t now);
+  void serveRequest(const Request& request);
+  void overheardRequest(std::uint16_t server, const Request& request, std::uint64_t now);
+  void acceptFragment(std::uint16_t sender, const Data& data, std::uint64_t now);
   void complete(Inbound& transfer, std::uint64_t now);
   void checkTimeouts(std::uint64_t now);
   bool emitAnnounce(std::uint64_t now, Span<std::uint8_t> out, std::size_t* written);
