@@ -97,11 +97,12 @@ bool prepare(const Scenario& scenario, const TeamRunOptions& options, std::vecto
     config.precision = options.ddf.precision;
     config.protocol.mtu = static_cast<std::uint32_t>(options.radio.mtu);
     config.protocol.announce_interval_us = options.announce_interval_us;
-    // A re-request waits until a server sharing its air among K requesters has had time for a
-    // few fragments each: re-requesting sooner only adds traffic and abandons live transfers.
+    // A re-request waits for a few fragments' air time: a server broadcasts each fragment once for
+    // all its requesters (docs/protocol.md), so silence that long means loss. Longer timeouts let
+    // the next share supersede a transfer before its repairs finish (measured at 50% loss).
     const double fragment_air = double(options.radio.mtu) / options.radio.bandwidth_bytes_per_s;
     config.protocol.retry_timeout_us =
-        std::max<std::uint64_t>(micros(4 * config.max_slots * fragment_air + 2 * options.radio.latency_s), 500000);
+        std::max<std::uint64_t>(micros(4 * fragment_air + 2 * options.radio.latency_s), 100000);
     m->buffer.assign(Robot::requiredBytes(config), 0);
     if (m->buffer.empty() || m->robot.init(config, m->buffer.data(), m->buffer.size()) != Status::kOk) {
       *error = "robot " + std::to_string(data.id) + ": cannot configure a Robot for it";
