@@ -153,19 +153,22 @@ int main(int argc, char** argv) {
                 p.naive_error);
     std::fflush(stdout);
   }
-  // Where the lines cross: the first interval where DDF goes from dearer to cheaper, by
-  // interpolation in log-log.
-  for (std::size_t i = 1; i < points.size(); ++i) {
-    const double a = std::log(double(points[i - 1].ddf_bytes) / double(points[i - 1].naive_bytes));
+  // Where the lines cross (every sign change of log(ddf / naive), interpolated in log-log).
+  bool crossed = false, always_cheaper = true;
+  for (std::size_t i = 0; i < points.size(); ++i) {
     const double b = std::log(double(points[i].ddf_bytes) / double(points[i].naive_bytes));
-    if (a > 0 && b <= 0) {
-      const double x = std::exp(std::log(double(points[i - 1].poses)) +
-                                (std::log(double(points[i].poses)) - std::log(double(points[i - 1].poses))) * a / (a - b));
-      std::printf("\nDDF becomes cheaper than naive at about %.0f poses per robot\n", x);
-    }
+    always_cheaper = always_cheaper && b <= 0;
+    if (i == 0) continue;
+    const double a = std::log(double(points[i - 1].ddf_bytes) / double(points[i - 1].naive_bytes));
+    if ((a > 0) == (b > 0)) continue;
+    const double x = std::exp(std::log(double(points[i - 1].poses)) +
+                              (std::log(double(points[i].poses)) - std::log(double(points[i - 1].poses))) * a / (a - b));
+    std::printf("\nthe lines cross at about %.0f poses per robot: DDF %s from there on\n", x,
+                b <= 0 ? "cheaper" : "dearer");
+    crossed = true;
   }
-  if (!points.empty() && points.front().ddf_bytes <= points.front().naive_bytes)
-    std::printf("\nDDF is cheaper than naive at every size measured\n");
+  if (always_cheaper) std::printf("\nDDF is cheaper than naive at every size measured\n");
+  else if (!crossed) std::printf("\nDDF is dearer than naive at every size measured\n");
   FILE* csv = std::fopen((out_dir + "/bytes_vs_poses.csv").c_str(), "w");
   if (csv != nullptr) {
     std::fprintf(csv, "poses_per_robot,ddf_bytes,naive_bytes,ddf_error_m,naive_error_m\n");
