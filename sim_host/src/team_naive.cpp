@@ -40,6 +40,7 @@ NaiveTeamResult runNaiveTeam(const Scenario& scenario, const TeamRunOptions& opt
   std::vector<NaiveFloodNode> nodes;
   std::vector<std::vector<const Odometry*>> next(n);
   std::vector<std::size_t> cursor(n, 0);
+  std::vector<int> next_step(n, 0);
   std::vector<bool> alive(n, true);
   std::size_t records_total = 0;
   int mission_steps = 0;
@@ -75,20 +76,28 @@ NaiveTeamResult runNaiveTeam(const Scenario& scenario, const TeamRunOptions& opt
   std::vector<std::uint8_t> message;
   for (int step = 0; step < total_steps; ++step) {
     const double t = step * options.step_seconds;
-    for (const KillEvent& kill : options.kills)
-      for (int r = 0; r < n; ++r)
-        if (kill.step == step && ids[r] == kill.robot && alive[r]) {
-          deliver(t);
-          radio.setAlive(r, false);
-          alive[r] = false;
-          result.robots[r].killed_at_step = step;
-        }
+    for (int r = 0; r < n; ++r) {
+      if (alive[r] && hasEvent(options.kills, ids[r], step)) {
+        deliver(t);
+        radio.setAlive(r, false);
+        alive[r] = false;
+        result.robots[r].killed_at_step = step;
+      } else if (!alive[r] && hasEvent(options.rejoins, ids[r], step)) {
+        radio.setAlive(r, true);
+        alive[r] = true;
+        result.robots[r].rejoined_at_step = step;
+      }
+    }
     for (int r = 0; r < n; ++r) {
       const RobotData& data = scenario.robots[r];
-      if (!alive[r] || step >= static_cast<int>(data.initial.size())) continue;
-      if (step > 0 && next[r][step - 1] != nullptr) nodes[r].appendOwnOdometry(*next[r][step - 1]);
-      for (; cursor[r] < data.measurements.size() && data.measurements[cursor[r]].pose == step; ++cursor[r])
-        nodes[r].appendOwnMeasurement(data.measurements[cursor[r]]);
+      if (!alive[r]) continue;
+      // Every step up to this one: one normally, the logged backlog after a rejoin.
+      for (; next_step[r] <= step && next_step[r] < static_cast<int>(data.initial.size()); ++next_step[r]) {
+        const int k = next_step[r];
+        if (k > 0 && next[r][k - 1] != nullptr) nodes[r].appendOwnOdometry(*next[r][k - 1]);
+        for (; cursor[r] < data.measurements.size() && data.measurements[cursor[r]].pose == k; ++cursor[r])
+          nodes[r].appendOwnMeasurement(data.measurements[cursor[r]]);
+      }
     }
     for (int r = 0; r < n; ++r) {
       const std::vector<PoseXYT>& truth = scenario.truth.poses[r];

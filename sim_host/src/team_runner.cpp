@@ -28,7 +28,9 @@ struct Member {
   const RobotData* data = nullptr;
   std::vector<const Odometry*> next;  // next[k]: odometry k -> k + 1
   std::size_t measurement = 0;        // next measurement to feed
+  int next_step = 0;                  // next step of its mission to feed
   bool alive = true;
+  bool failed = false;                // its data could not be fed: out for good
   bool has_map = false;
   int last_refresh_step = -1000000;
 };
@@ -111,14 +113,16 @@ bool prepare(const Scenario& scenario, const TeamRunOptions& options, std::vecto
     m->robot.localMap().setRobustKernel(options.ddf.robust);
     members->push_back(std::move(m));
   }
-  for (const KillEvent& kill : options.kills) {
-    bool found = false;
-    for (const RobotData& r : scenario.robots) found = found || r.id == kill.robot;
-    if (!found) {
-      *error = "--kill " + std::to_string(kill.robot) + "@" + std::to_string(kill.step) + ": no such robot";
-      return false;
+  for (const auto* events : {&options.kills, &options.rejoins})
+    for (const KillEvent& event : *events) {
+      bool found = false;
+      for (const RobotData& r : scenario.robots) found = found || r.id == event.robot;
+      if (!found) {
+        *error = std::string(events == &options.kills ? "--kill " : "--rejoin ") + std::to_string(event.robot) + "@" +
+                 std::to_string(event.step) + ": no such robot";
+        return false;
+      }
     }
-  }
   return true;
 }
 
@@ -170,6 +174,16 @@ std::uint64_t fnv1a(std::uint64_t hash, const std::uint8_t* bytes, std::size_t n
 }  // namespace
 
 bool parseKill(const std::string& text, KillEvent* out, std::string* error) {
+  return parseRobotAtStep(text, "--kill", out, error);
+}
+
+bool hasEvent(const std::vector<KillEvent>& events, int robot, int step) {
+  for (const KillEvent& e : events)
+    if (e.robot == robot && e.step == step) return true;
+  return false;
+}
+
+bool parseRobotAtStep(const std::string& text, const char* option, KillEvent* out, std::string* error) {
   const std::size_t at = text.find('@');
   auto integer = [](const std::string& s, int* v) {
     if (s.empty() || s.size() > 9 || s.find_first_not_of("0123456789") != std::string::npos) return false;
@@ -178,7 +192,7 @@ bool parseKill(const std::string& text, KillEvent* out, std::string* error) {
   };
   KillEvent kill;
   if (at == std::string::npos || !integer(text.substr(0, at), &kill.robot) || !integer(text.substr(at + 1), &kill.step)) {
-    if (error != nullptr) *error = "--kill expects ROBOT@STEP (two non-negative integers), got '" + text + "'";
+    if (error != nullptr) *error = std::string(option) + " expects ROBOT@STEP (two non-negative integers), got '" + text + "'";
     return false;
   }
   *out = kill;
@@ -222,15 +236,18 @@ TeamRunResult runDdfTeam(const Scenario& scenario, const TeamRunOptions& options
 
   for (int step = 0; step < total_steps; ++step) {
     const double t = step * options.step_seconds;
-    for (const KillEvent& kill : options.kills) {
-      if (kill.step != step) continue;
-      for (int r = 0; r < n; ++r) {
-        if (members[r]->data->id != kill.robot || !members[r]->alive) continue;
+    for (int r = 0; r < n; ++r) {
+      Member& m = *members[r];
+      if (m.alive && hasEvent(options.kills, m.data->id, step)) {
         deliver(t);  // what was due before the death still arrives
         radio.setAlive(r, false);
-        members[r]->alive = false;
+        m.alive = false;
         result.robots[r].killed_at_step = step;
-        recordSlots(members[r]->robot, &result.robots[r]);
+        recordSlots(m.robot, &result.robots[r]);
+      } else if (!m.alive && !m.failed && hasEvent(options.rejoins, m.data->id, step)) {
+        radio.setAlive(r, true);
+        m.alive = true;
+        result.robots[r].rejoined_at_step = step;
       }
     }
     for (int r = 0; r < n; ++r) {
@@ -238,11 +255,15 @@ TeamRunResult runDdfTeam(const Scenario& scenario, const TeamRunOptions& options
       DdfRobotOutcome& o = result.robots[r];
       const int poses = static_cast<int>(m.data->initial.size());
       if (!m.alive || step >= poses) continue;
-      const Status fed = feed(m, step);
+      // Every step up to this one: one normally, the logged backlog after a rejoin.
+      Status fed = Status::kOk;
+      for (; fed == Status::kOk && m.next_step <= step; ++m.next_step) fed = feed(m, m.next_step);
       if (fed != Status::kOk) {
         o.status = fed;
-        o.message = "robot " + std::to_string(m.data->id) + ": step " + std::to_string(step) + ": " + statusName(fed);
-        m.alive = false;  // it cannot go on; it stays on the air as a dead node would not
+        o.message = "robot " + std::to_string(m.data->id) + ": step " + std::to_string(m.next_step - 1) + ": " +
+                    statusName(fed);
+        m.alive = false;  // it cannot go on: off the air for good
+        m.failed = true;
         radio.setAlive(r, false);
         continue;
       }

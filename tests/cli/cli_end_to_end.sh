@@ -58,8 +58,8 @@ contains "metrics.json (all)" "$work/out4/metrics.json" '"naive"'
 contains "metrics.json (all)" "$work/out4/metrics.json" '"ddf"'
 # The team over the simulated radio: per-robot bytes and slots, bytes on the air.
 check "run ddf over the radio" 0 "${sim[@]}" run --scenario "$work/sc" --out "$work/out5" --method ddf \
-  --radio range=40,bw=4000,mtu=200,loss=0.1,latency=0.02 --share-every 5 --slots 2 --kill 1@20 --seed 4
-for key in '"bytes_total"' '"bytes_sent"' '"bytes_received"' '"messages_dropped"' '"slots_held"' '"killed_at_step": 20'; do
+  --radio range=40,bw=4000,mtu=200,loss=0.1,latency=0.02 --share-every 5 --slots 2 --kill 1@20 --rejoin 1@25 --seed 4
+for key in '"bytes_total"' '"bytes_sent"' '"bytes_received"' '"messages_dropped"' '"slots_held"' '"killed_at_step": 20' '"rejoined_at_step": 25'; do
   contains "metrics.json (radio)" "$work/out5/metrics.json" "$key"
 done
 check "run all over the radio" 0 "${sim[@]}" run --scenario "$work/sc" --out "$work/out6" --radio range=40,bw=8000 --share-every 10

@@ -120,6 +120,30 @@ TEST_CASE("Team runner: a robot killed mid-mission lives on in the others' slots
   }
 }
 
+TEST_CASE("Team runner: a robot that rejoins catches up with its logged data and shares again", "[sim][team]") {
+  const Scenario scenario = smallTeam(3, 60, 7);
+  TeamRunOptions options = fastRadio();
+  const int id = scenario.robots[1].id;
+  options.kills.push_back(KillEvent{id, 25});
+  options.rejoins.push_back(KillEvent{id, 45});
+  const TeamRunResult run = runDdfTeam(scenario, options);
+  REQUIRE(run.status == Status::kOk);
+  const DdfRobotOutcome& robot = run.robots[1];
+  CHECK(robot.killed_at_step == 25);
+  CHECK(robot.rejoined_at_step == 45);
+  CHECK(robot.local_poses.size() == scenario.robots[1].initial.size());  // nothing of its mission lost
+  CHECK(robot.shares == 4);  // steps 9, 19, then 49, 59 (29 and 39 were missed while dead)
+  for (std::size_t r : {std::size_t(0), std::size_t(2)}) {
+    REQUIRE(slotOf(run.robots[r], id) != nullptr);
+    CHECK(slotOf(run.robots[r], id)->sequence == robot.last_sequence);
+  }
+  CHECK(robot.graphs_fused == 3);
+  const NaiveTeamResult naive = runNaiveTeam(scenario, options, false);
+  REQUIRE(naive.status == Status::kOk);
+  CHECK(naive.robots[1].rejoined_at_step == 45);
+  CHECK(naive.robots[0].records_held == naive.robots[0].records_total);
+}
+
 TEST_CASE("Team runner: with K smaller than the team no robot holds or fuses more than K graphs", "[sim][team]") {
   const Scenario scenario = smallTeam(5, 30, 9);
   TeamRunOptions options = fastRadio();
@@ -175,8 +199,14 @@ TEST_CASE("Team runner: bad options and kill specs are refused with a message", 
   CHECK((kill.robot == 3 && kill.step == 120));
   for (const char* bad : {"3", "@4", "a@1", "3@", "3@-1", "1@2@3"}) {
     CHECK_FALSE(parseKill(bad, &kill, &error));
-    CHECK(error.find("ROBOT@STEP") != std::string::npos);
+    CHECK(error.find("--kill expects ROBOT@STEP") != std::string::npos);
   }
+  CHECK_FALSE(parseRobotAtStep("x", "--rejoin", &kill, &error));
+  CHECK(error.find("--rejoin expects") != std::string::npos);
+  options = TeamRunOptions{};
+  options.rejoins.push_back(KillEvent{77, 3});
+  run = runDdfTeam(scenario, options);
+  CHECK(run.message.find("--rejoin 77@3: no such robot") != std::string::npos);
 }
 
 TEST_CASE("Naive over the radio: every robot receives every measurement and solves the full graph", "[sim][team]") {

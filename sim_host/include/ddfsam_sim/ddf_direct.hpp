@@ -50,7 +50,8 @@ struct DdfRobotOutcome {
   std::uint32_t slots_held = 0;           ///< at the end (or at its death)
   std::uint32_t shares = 0;               ///< blobs it published
   std::uint32_t refreshes = 0;            ///< neighbourhood solves
-  int killed_at_step = -1;                ///< -1: alive at the end
+  int killed_at_step = -1;                ///< its last death (-1: never died)
+  int rejoined_at_step = -1;              ///< its last rejoin (-1: never rejoined)
   struct HeldSlot {
     int robot = 0;
     std::uint32_t sequence = 0;

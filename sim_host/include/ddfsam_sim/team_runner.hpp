@@ -15,21 +15,30 @@
 
 namespace ddfsam::sim {
 
-/// Robot `robot` (scenario id) dies at the start of step `step` (CLI: --kill R@STEP).
+/// Robot `robot` (scenario id) dies, or rejoins, at the start of step `step` (CLI: --kill R@STEP,
+/// --rejoin R@STEP).
 struct KillEvent {
   int robot = 0;
   int step = 0;
 };
 
-/// "R@STEP" -> KillEvent; false with a one-line message otherwise.
+/// "R@STEP" -> KillEvent; false with a one-line message naming `option` otherwise.
+bool parseRobotAtStep(const std::string& text, const char* option, KillEvent* out, std::string* error);
+/// parseRobotAtStep for --kill.
 bool parseKill(const std::string& text, KillEvent* out, std::string* error);
+/// True if `events` holds (robot, step).
+bool hasEvent(const std::vector<KillEvent>& events, int robot, int step);
 
 struct TeamRunOptions {
   RadioParams radio;
   std::uint64_t seed = 1;         ///< the radio's loss draws
   int share_every = 10;           ///< steps between two condense + publish of a robot
   int slots = 0;                  ///< K; 0 means the team size
+  /// A dead robot is off the air and halted: it neither sends, receives nor computes, and keeps
+  /// its memory. If it rejoins, its sensors kept logging meanwhile: it first takes in what it
+  /// logged, then goes on with the team.
   std::vector<KillEvent> kills;
+  std::vector<KillEvent> rejoins;
   double step_seconds = 1.0;
   int ticks_per_step = 10;
   double drain_seconds = 30.0;
@@ -65,6 +74,7 @@ struct NaiveRobotOutcome {
   unsigned iterations = 0;
   double final_cost = 0;
   int killed_at_step = -1;
+  int rejoined_at_step = -1;
   std::vector<LandmarkTruth> landmarks;   ///< robot 0's frame (the naive gauge), by id
 };
 

@@ -269,8 +269,13 @@ bool readMethod(Args& args, RunOptions* options, std::string* error) {
     if (!parseKill(kill, &event, error)) return false;
     options->team.kills.push_back(event);
   }
-  if (!options->radio && (args.has("share-every") || args.has("slots") || args.has("kill"))) {
-    *error = "--share-every, --slots and --kill need --radio";
+  for (const std::string& rejoin : args.all("rejoin")) {
+    KillEvent event;
+    if (!parseRobotAtStep(rejoin, "--rejoin", &event, error)) return false;
+    options->team.rejoins.push_back(event);
+  }
+  if (!options->radio && (args.has("share-every") || args.has("slots") || args.has("kill") || args.has("rejoin"))) {
+    *error = "--share-every, --slots, --kill and --rejoin need --radio";
     return false;
   }
   return parseRobust(args.str("robust", "none"), &options->robust, error);
@@ -297,7 +302,7 @@ int cmdRun(int argc, char** argv) {
         "usage: ddfsam_sim run --scenario DIR --out DIR [--method naive|ddf|all] [--robust huber:K|cauchy:K|none]\n"
         "                      [--precision f32|f16|q16] [--frames align|init]\n"
         "                      [--radio range=M,bw=BYTES_PER_S,mtu=BYTES,loss=P,latency=S [--share-every N]\n"
-        "                       [--slots K] [--kill R@STEP]... [--seed N]]\n"
+        "                       [--slots K] [--kill R@STEP]... [--rejoin R@STEP]... [--seed N]]\n"
         "  Solves the scenario directory with each method and writes metrics.json, map_<method>.txt\n"
         "  (lines LANDMARK l x y, robot 0's frame), map_ddf_robot<r>.txt (robot r's neighbourhood map,\n"
         "  its own frame) and report.svg under --out. ddf: blobs at --precision (default q16), frames\n"
@@ -305,7 +310,8 @@ int cmdRun(int argc, char** argv) {
         "  Without --radio every blob reaches every robot directly; with it the robots run their\n"
         "  missions together (1 s per step) over the simulated radio, condensing and announcing every\n"
         "  --share-every steps (default 10), holding K slots (default: the team), robot R dying at\n"
-        "  step STEP; --seed sets the radio's loss draws (default 1).\n");
+        "  step STEP (off the air and halted, memory kept) and rejoining at a later one (catching up\n"
+        "  with what its sensors logged meanwhile); --seed sets the radio's loss draws (default 1).\n");
     return 0;
   }
   if (!args.has("scenario") || !args.has("out") || !args.positionals().empty()) {

@@ -86,6 +86,7 @@ void declareRadioOptions(Args& args) {
   args.option("share-every");
   args.option("slots");
   args.option("kill");
+  args.option("rejoin");
 }
 
 bool parsePrecision(const std::string& text, wire::Precision* out) {

@@ -48,10 +48,10 @@ void writeDdfRobots(FILE* f, const MethodOutcome& o) {
     if (o.radio)
       std::fprintf(f,
                    ", \"bytes_sent\": %llu, \"bytes_received\": %llu, \"messages_dropped\": %u, \"messages_lost\": %llu, "
-                   "\"slots_held\": %u, \"shares\": %u, \"refreshes\": %u, \"killed_at_step\": %d",
+                   "\"slots_held\": %u, \"shares\": %u, \"refreshes\": %u, \"killed_at_step\": %d, \"rejoined_at_step\": %d",
                    static_cast<unsigned long long>(robot.bytes_sent), static_cast<unsigned long long>(robot.bytes_received),
                    robot.messages_dropped, static_cast<unsigned long long>(robot.messages_lost), robot.slots_held,
-                   robot.shares, robot.refreshes, robot.killed_at_step);
+                   robot.shares, robot.refreshes, robot.killed_at_step, robot.rejoined_at_step);
     std::fprintf(f, "}");
   }
   std::fprintf(f, "\n    ]");
@@ -66,12 +66,13 @@ void writeNaiveRobots(FILE* f, const MethodOutcome& o) {
     std::fprintf(f,
                  "%s\n      {\"id\": %d, \"status\": %s, \"bytes_sent\": %llu, \"bytes_received\": %llu, "
                  "\"messages_dropped\": %llu, \"messages_lost\": %llu, \"records_held\": %zu, \"records_total\": %zu, "
-                 "\"solve_ms\": %s, \"landmarks\": %zu, \"landmark_error_aligned\": %s, \"killed_at_step\": %d}",
+                 "\"solve_ms\": %s, \"landmarks\": %zu, \"landmark_error_aligned\": %s, \"killed_at_step\": %d, "
+                 "\"rejoined_at_step\": %d}",
                  r == 0 ? "" : ",", robot.id, quoted(statusName(robot.status)).c_str(),
                  static_cast<unsigned long long>(robot.bytes_sent), static_cast<unsigned long long>(robot.bytes_received),
                  static_cast<unsigned long long>(robot.messages_dropped), static_cast<unsigned long long>(robot.messages_lost),
                  robot.records_held, robot.records_total, num(robot.solve_ms).c_str(), robot.landmarks.size(),
-                 error.ok ? num(error.mean).c_str() : "null", robot.killed_at_step);
+                 error.ok ? num(error.mean).c_str() : "null", robot.killed_at_step, robot.rejoined_at_step);
   }
   std::fprintf(f, "\n    ]");
 }
