@@ -60,7 +60,7 @@ struct Row {
   int poses = 0;
   int repeats = 0;
   double naive_ms = kNaN, naive_min_ms = kNaN;
-  double local_ms = kNaN, condense_ms = kNaN, neighborhood_ms = kNaN;
+  double local_ms = kNaN, condense_ms = kNaN, neighborhood_ms = kNaN, neighborhood_min_ms = kNaN;
   double local_max_ms = kNaN, condense_max_ms = kNaN, neighborhood_max_ms = kNaN;
   double naive_error = kNaN, ddf_error = kNaN, ddf_worst_error = kNaN;
   unsigned naive_iterations = 0, neighborhood_iterations_max = 0;
@@ -298,6 +298,7 @@ int main(int argc, char** argv) {
     row.local_ms = median(local_ms), row.condense_ms = median(condense_ms), row.neighborhood_ms = median(nbhd_ms);
     row.local_max_ms = median(local_max), row.condense_max_ms = median(condense_max);
     row.neighborhood_max_ms = median(nbhd_max);
+    row.neighborhood_min_ms = *std::min_element(nbhd_ms.begin(), nbhd_ms.end());
     std::printf("  [%d poses] naive %.1f ms, local %.2f ms, condense %.2f ms, neighbourhood %.2f ms (%d repeats)\n",
                 poses, row.naive_ms, row.local_ms, row.condense_ms, row.neighborhood_ms, planned);
     std::fflush(stdout);
@@ -314,11 +315,11 @@ int main(int argc, char** argv) {
   if (f == nullptr) return 1;
   std::fprintf(f,
                "poses_per_robot,naive_ms,local_ms,condense_ms,neighborhood_ms,local_max_ms,condense_max_ms,"
-               "neighborhood_max_ms,repeats,neighborhood_iterations_max\n");
+               "neighborhood_max_ms,repeats,neighborhood_iterations_max,naive_min_ms,neighborhood_min_ms\n");
   for (const Row& r : rows)
-    std::fprintf(f, "%d,%.3f,%.3f,%.4f,%.3f,%.3f,%.4f,%.3f,%d,%u\n", r.poses, r.naive_ms, r.local_ms, r.condense_ms,
-                 r.neighborhood_ms, r.local_max_ms, r.condense_max_ms, r.neighborhood_max_ms, r.repeats,
-                 r.neighborhood_iterations_max);
+    std::fprintf(f, "%d,%.3f,%.3f,%.4f,%.3f,%.3f,%.4f,%.3f,%d,%u,%.3f,%.3f\n", r.poses, r.naive_ms, r.local_ms,
+                 r.condense_ms, r.neighborhood_ms, r.local_max_ms, r.condense_max_ms, r.neighborhood_max_ms, r.repeats,
+                 r.neighborhood_iterations_max, r.naive_min_ms, r.neighborhood_min_ms);
   if (std::fclose(f) != 0) return 1;
   f = std::fopen((fig6 + ".csv").c_str(), "w");
   if (f == nullptr) return 1;
@@ -359,12 +360,12 @@ int main(int argc, char** argv) {
 
   // Tables.
   std::printf("\nFig. 5, time (ms, median over repeats; DDF: mean over robots / max over robots)\n");
-  std::printf("%8s %11s %9s %9s %9s %9s %9s %9s %4s %6s\n", "poses", "naive", "local", "cond", "nbhd", "local_mx",
-              "cond_mx", "nbhd_mx", "reps", "nb_it");
+  std::printf("%8s %11s %9s %9s %9s %9s %9s %9s %4s %6s %11s %9s\n", "poses", "naive", "local", "cond", "nbhd",
+              "local_mx", "cond_mx", "nbhd_mx", "reps", "nb_it", "naive_min", "nbhd_min");
   for (const Row& r : rows)
-    std::printf("%8d %11.2f %9.2f %9.3f %9.2f %9.2f %9.3f %9.2f %4d %6u\n", r.poses, r.naive_ms, r.local_ms,
+    std::printf("%8d %11.2f %9.2f %9.3f %9.2f %9.2f %9.3f %9.2f %4d %6u %11.2f %9.2f\n", r.poses, r.naive_ms, r.local_ms,
                 r.condense_ms, r.neighborhood_ms, r.local_max_ms, r.condense_max_ms, r.neighborhood_max_ms, r.repeats,
-                r.neighborhood_iterations_max);
+                r.neighborhood_iterations_max, r.naive_min_ms, r.neighborhood_min_ms);
   std::printf("\nFig. 6, landmark error after alignment (m); rel_diff = (ddf - naive) / naive\n");
   std::printf("%8s %10s %10s %12s %9s\n", "poses", "naive", "ddf", "ddf_worst", "rel_diff");
   for (const Row& r : rows)
