@@ -18,27 +18,19 @@
 #include "ddfsam/local/local_map.hpp"
 #include "ddfsam/neighborhood/neighborhood_map.hpp"
 #include "ddfsam/wire/blob.hpp"
+#include "ddfsam_sim/graph_storage.hpp"
 #include "ddfsam_sim/load_local_map.hpp"
 #include "ddfsam_sim/scenario.hpp"
 
 namespace {
+
+using ddfsam::sim::GraphStorage;
 
 using Clock = std::chrono::steady_clock;
 
 double msSince(Clock::time_point start) {
   return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
 }
-
-// A CondensedGraph with its own storage (std::vector keeps the buffer's address on move).
-struct GraphStorage {
-  std::vector<unsigned char> buffer;
-  ddfsam::condensed::CondensedGraph graph;
-  ddfsam::Status init(std::uint32_t capacity) {
-    buffer.assign(ddfsam::condensed::CondensedGraph::requiredBytes(capacity), 0);
-    ddfsam::Arena arena(buffer.data(), buffer.size());
-    return graph.init(arena, capacity);
-  }
-};
 
 bool parsePrecision(const char* s, ddfsam::wire::Precision* p) {
   if (!std::strcmp(s, "f32")) *p = ddfsam::wire::Precision::kFloat32;

@@ -6,6 +6,7 @@
 
 #include "ddfsam/condensed/condensed_graph.hpp"
 #include "ddfsam/local/local_map.hpp"
+#include "ddfsam_sim/graph_storage.hpp"
 #include "ddfsam_sim/load_local_map.hpp"
 
 namespace ddfsam::sim {
@@ -17,17 +18,6 @@ using Clock = std::chrono::steady_clock;
 double msSince(Clock::time_point start) {
   return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
 }
-
-// A CondensedGraph with its own storage.
-struct GraphStorage {
-  std::vector<unsigned char> buffer;
-  condensed::CondensedGraph graph;
-  Status init(std::uint32_t capacity) {
-    buffer.assign(condensed::CondensedGraph::requiredBytes(capacity), 0);
-    Arena arena(buffer.data(), buffer.size());
-    return graph.init(arena, capacity);
-  }
-};
 
 // What one robot sends: its blob, or why it has none.
 struct Sent {

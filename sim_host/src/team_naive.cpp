@@ -125,7 +125,9 @@ NaiveTeamResult runNaiveTeam(const Scenario& scenario, const TeamRunOptions& opt
     if (!solve_every_robot && r > 0) continue;
     const Scenario known = nodes[r].knownScenario(scenario);
     const auto start = std::chrono::steady_clock::now();
-    const NaiveResult solved = solveNaive(known, NaiveOptions{options.ddf.robust});
+    NaiveOptions naive_options;
+    naive_options.robust = options.ddf.robust;
+    const NaiveResult solved = solveNaive(known, naive_options);
     o.solve_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
     o.iterations = solved.summary.iterations;
     o.final_cost = double(solved.summary.final_cost);

@@ -413,6 +413,13 @@ Status SparseQr::factorize(const LinearSystem& system, const Ordering& ordering,
 Status SparseQr::solve(Scalar* x) const {
   if (!factorized_) return Status::kNotInitialized;
   if (x == nullptr) return Status::kInvalidArgument;
+  backSubstitute(x, false);
+  return Status::kOk;
+}
+
+// R x = y in reverse elimination order, y the conditionals' d, or (y_in_x) the values x holds on
+// entry: y_v is read row by row from the bottom before x_v overwrites it.
+void SparseQr::backSubstitute(Scalar* x, bool y_in_x) const {
   const LinearSystem& system = *system_;
   for (std::uint32_t step = ordering_->size(); step-- > 0;) {
     const VarIndex v = ordering_->at(step);
@@ -420,7 +427,7 @@ Status SparseQr::solve(Scalar* x) const {
     const std::uint32_t dv = cond.rows;
     Scalar* xv = x + system.offset(v);
     for (std::uint32_t i = dv; i-- > 0;) {
-      Scalar s = cond.rhs(i);
+      Scalar s = y_in_x ? xv[i] : cond.rhs(i);
       std::uint32_t col = dv;
       for (std::uint32_t k = 1; k < cond.num_keys; ++k) {
         const VarIndex u = cond.keys[k];
@@ -432,7 +439,6 @@ Status SparseQr::solve(Scalar* x) const {
       xv[i] = s / cond.at(i, i);
     }
   }
-  return Status::kOk;
 }
 
 Status SparseQr::solveNormal(const Scalar* rhs, Scalar* x) const {
@@ -466,25 +472,7 @@ Status SparseQr::solveNormal(const Scalar* rhs, Scalar* x) const {
       col += system.dim(u);
     }
   }
-  // R x = y, in reverse order; y_v is read before x_v overwrites it, row by row from the bottom.
-  for (std::uint32_t step = ordering_->size(); step-- > 0;) {
-    const VarIndex v = ordering_->at(step);
-    const ConditionalView cond = conditional(v);
-    const std::uint32_t dv = cond.rows;
-    Scalar* xv = x + system.offset(v);
-    for (std::uint32_t i = dv; i-- > 0;) {
-      Scalar s = xv[i];
-      std::uint32_t col = dv;
-      for (std::uint32_t k = 1; k < cond.num_keys; ++k) {
-        const VarIndex u = cond.keys[k];
-        const Scalar* xu = x + system.offset(u);
-        for (std::uint32_t j = 0; j < system.dim(u); ++j) s -= cond.at(i, col + j) * xu[j];
-        col += system.dim(u);
-      }
-      for (std::uint32_t j = i + 1; j < dv; ++j) s -= cond.at(i, j) * xv[j];
-      xv[i] = s / cond.at(i, i);
-    }
-  }
+  backSubstitute(x, true);
   return Status::kOk;
 }
 

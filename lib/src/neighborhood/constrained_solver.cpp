@@ -247,15 +247,7 @@ Status NeighborhoodMap::optimize(const NeighborhoodParams& params) {
       break;
     }
     const std::uint32_t n = system_.totalDim();
-    for (std::uint32_t i = 0; i < n; ++i) {
-      Scalar d = 1;
-      if (lm.scale_by_diagonal) {
-        d = ws.diagonal[i];
-        if (d < Scalar(1e-6)) d = Scalar(1e-6);
-        if (d > Scalar(1e32)) d = Scalar(1e32);
-      }
-      ws.damping[i] = std::sqrt(lambda * d);
-    }
+    nonlinear::dampingDiagonal(lm, ws.diagonal, n, lambda, ws.damping);
     Status st = solver_.factorize(system_, ordering_, ws.damping);
     ++summary.linear_solves;
     if (st == Status::kOk) st = solver_.solve(ws.delta);
@@ -284,11 +276,7 @@ Status NeighborhoodMap::optimize(const NeighborhoodParams& params) {
       cost = candidate_cost;
       l1 = candidate_l1;
       violation = candidate_violation;
-      const Scalar t = 2 * rho - 1;
-      Scalar factor = 1 - t * t * t;
-      if (factor < Scalar(1) / 3) factor = Scalar(1) / 3;
-      lambda *= factor;
-      nu = 2;
+      nonlinear::lambdaAfterAccept(rho, &lambda, &nu);
       relinearize = true;
       const bool feasible = violation <= params.constraint_tolerance;
       if (feasible && previous_merit - candidate_merit <= lm.relative_cost_tolerance * previous_merit) {
@@ -305,8 +293,7 @@ Status NeighborhoodMap::optimize(const NeighborhoodParams& params) {
         summary.termination = nonlinear::LmTermination::kStepTolerance;
         break;
       }
-      lambda *= nu;
-      nu *= 2;
+      nonlinear::lambdaAfterReject(&lambda, &nu);
       if (lambda > lm.max_lambda) {
         summary.termination = nonlinear::LmTermination::kLambdaLimit;
         status = Status::kDiverged;

@@ -94,6 +94,7 @@ class SparseQr {
   Status allocateBlock(std::uint32_t num_keys, std::uint32_t rows, std::uint32_t cols,
                        std::size_t reserved_top, Block* out);
   void compact();
+  void backSubstitute(Scalar* x, bool y_in_x) const;
 
   SparseQrCapacity capacity_;
   unsigned char* workspace_ = nullptr;

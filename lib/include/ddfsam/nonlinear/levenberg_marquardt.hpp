@@ -84,6 +84,19 @@ void jacobianColumnSquares(const linear::LinearSystem& system, Scalar* out);
 /// ||b||^2 over all factors: twice the linear model's cost at a zero step.
 Scalar rhsSquaredNorm(const linear::LinearSystem& system);
 
+/// The damping rows' diagonal for `lambda`: sqrt(lambda * d_i), with d_i the column squares
+/// `diagonal` clamped to [1e-6, 1e32] under Marquardt scaling, or 1 without it.
+void dampingDiagonal(const LmParams& params, const Scalar* diagonal, std::uint32_t n, Scalar lambda, Scalar* damping);
+
+/// Nielsen's update after an accepted step of gain ratio rho: lambda shrinks by
+/// max(1/3, 1 - (2 rho - 1)^3) and nu resets to 2.
+void lambdaAfterAccept(Scalar rho, Scalar* lambda, Scalar* nu);
+/// ... after a rejected step: lambda grows by nu, and nu doubles.
+inline void lambdaAfterReject(Scalar* lambda, Scalar* nu) {
+  *lambda *= *nu;
+  *nu *= 2;
+}
+
 /// `system_is_linearized`: the caller has just linearized `problem` into `system` at its current
 /// estimate (e.g. to compute the ordering), so the first iteration reuses it.
 template <typename Problem>
@@ -134,15 +147,7 @@ LmSummary optimizeLm(Problem& problem, const LmParams& params, linear::LinearSys
       relinearize = false;
     }
     const std::uint32_t n = system.totalDim();
-    for (std::uint32_t i = 0; i < n; ++i) {
-      Scalar d = 1;
-      if (params.scale_by_diagonal) {
-        d = ws.diagonal[i];
-        if (d < Scalar(1e-6)) d = Scalar(1e-6);
-        if (d > Scalar(1e32)) d = Scalar(1e32);
-      }
-      ws.damping[i] = std::sqrt(lambda * d);
-    }
+    dampingDiagonal(params, ws.diagonal, n, lambda, ws.damping);
     Status st = solver.factorize(system, ordering, ws.damping);
     ++summary.linear_solves;
     if (st == Status::kOk) st = solver.solve(ws.delta);
@@ -167,11 +172,7 @@ LmSummary optimizeLm(Problem& problem, const LmParams& params, linear::LinearSys
       ++summary.iterations;
       const Scalar previous = cost;
       cost = candidate_cost;
-      const Scalar t = 2 * rho - 1;
-      Scalar factor = 1 - t * t * t;
-      if (factor < Scalar(1) / 3) factor = Scalar(1) / 3;
-      lambda *= factor;
-      nu = 2;
+      lambdaAfterAccept(rho, &lambda, &nu);
       relinearize = true;
       if (previous - cost <= params.relative_cost_tolerance * previous) {
         summary.termination = LmTermination::kCostTolerance;
@@ -188,8 +189,7 @@ LmSummary optimizeLm(Problem& problem, const LmParams& params, linear::LinearSys
         summary.termination = LmTermination::kStepTolerance;
         break;
       }
-      lambda *= nu;
-      nu *= 2;
+      lambdaAfterReject(&lambda, &nu);
       if (lambda > params.max_lambda) {
         summary.termination = LmTermination::kLambdaLimit;
         summary.status = Status::kDiverged;
