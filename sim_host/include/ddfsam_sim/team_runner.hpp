@@ -3,7 +3,10 @@
 // (radio.hpp): range-limited links from true positions, bandwidth, mtu, latency, loss, deaths.
 // Time: step k of every robot's mission happens at k * step_seconds; between steps the radio and
 // the protocols run in ticks_per_step ticks; after the longest mission the radio keeps running
-// for drain_seconds so the last blobs can spread. Deterministic for a seed.
+// for drain_seconds so the last blobs can spread. A robot whose slots changed re-solves its
+// neighbourhood map at the end of the step, at most once per share_every steps (and once more at
+// the end): a refresh per arriving blob would cost K solves per share round for little gain.
+// Deterministic for a seed.
 #pragma once
 
 #include <string>
