@@ -44,8 +44,14 @@ struct RobotConfig {
   nonlinear::LmParams local_lm;
 };
 
+/// A Robot stays where init() put it: its protocol calls back into it (the blob validator), so
+/// it is neither copied nor moved.
 class Robot {
  public:
+  Robot() = default;
+  Robot(const Robot&) = delete;
+  Robot& operator=(const Robot&) = delete;
+
   /// Bytes init() needs (exact at any alignment); 0 for a configuration init() would refuse.
   static std::size_t requiredBytes(const RobotConfig& config);
   Status init(const RobotConfig& config, void* buffer, std::size_t bytes);
