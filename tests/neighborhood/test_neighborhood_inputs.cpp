@@ -208,3 +208,37 @@ TEST_CASE("Neighbourhood requiredBytes is exact and bad configurations are refus
   neighborhood::NeighborhoodMap uninitialized;
   CHECK(uninitialized.solve() == Status::kNotInitialized);
 }
+
+TEST_CASE("Graphs with more private landmarks than one block holds still reach the exact optimum", "[neighborhood]") {
+  // 140 landmarks private to each robot (the solver groups them in blocks of at most 127) and 10
+  // shared; noise-free graphs, so the optimum is the truth. The frame starts from a guess off by
+  // 0.36 m and 0.05 rad, so the solve must iterate.
+  std::mt19937 rng(21);
+  const std::vector<Point2> field = randomField(rng, 290);
+  const Pose2 f1(6, -4, 1.2);
+  std::vector<LandmarkId> ids0, ids1;
+  for (LandmarkId j = 0; j < 140; ++j) ids0.push_back(j);
+  for (LandmarkId j = 140; j < 290; ++j) ids1.push_back(j);
+  for (LandmarkId j = 280; j < 290; ++j) ids0.push_back(j);
+  auto g0 = exactGraph(0, Pose2(), ids0, field, rng, 150);
+  auto g1 = exactGraph(1, f1, ids1, field, rng, 150);
+  test::OwnedNeighborhood owned(smallConfig(0, 2, 150));
+  REQUIRE(owned.map.addGraph(g0->graph) == Status::kOk);
+  REQUIRE(owned.map.addGraph(g1->graph) == Status::kOk);
+  REQUIRE(owned.map.setFrameGuess(1, Pose2(6.3, -4.2, 1.25)) == Status::kOk);
+  neighborhood::NeighborhoodParams params;
+  params.lm.relative_cost_tolerance = 1e-14;
+  REQUIRE(owned.map.solve(params) == Status::kOk);
+  CHECK(owned.map.summary().iterations > 0);
+  CHECK(owned.map.summary().max_constraint_violation <= 1e-9);
+  INFO("frame error " << (owned.map.frameOf(1).value().vector() - f1.vector()).transpose());
+  CHECK(owned.map.frameOf(1).value().equals(f1, 1e-8));
+  REQUIRE(owned.map.numLandmarks() == 290);
+  for (std::uint32_t k = 0; k < owned.map.numLandmarks(); ++k) {
+    CHECK(std::fabs(owned.map.landmarkAt(k).x - field[owned.map.landmarkId(k)].x) < 1e-8);
+    CHECK(std::fabs(owned.map.landmarkAt(k).y - field[owned.map.landmarkId(k)].y) < 1e-8);
+  }
+  Mat2 cov;
+  CHECK(owned.map.landmarkCovariance(3, &cov) == Status::kOk);
+  CHECK(owned.map.landmarkCovariance(285, &cov) == Status::kOk);
+}

@@ -23,6 +23,9 @@ namespace ddfsam::neighborhood {
 
 namespace {
 
+// Largest private block: a variable's dimension is at most 255 (linear/linear_system.hpp).
+constexpr std::uint32_t kMaxBlockLandmarks = 127;
+
 // R(i, j) of a packed upper-triangular R (zero below the diagonal).
 inline Scalar rAt(const condensed::CondensedGraph& graph, std::uint32_t i, std::uint32_t j) {
   return j < i ? Scalar(0) : graph.R(i, j);
@@ -47,13 +50,45 @@ Status NeighborhoodMap::buildVariables() {
     frame_variable_[g] = static_cast<std::int32_t>(num_variables_);
     variable_dims_[num_variables_++] = 3;
   }
+  // Landmarks one fused graph alone holds are private to it: they go into block variables of up
+  // to kMaxBlockLandmarks landmarks, eliminated in one frontal step each instead of one small
+  // step per landmark that would restack the graph's whole dense factor every time. Shared
+  // landmarks are variables of their own.
   for (std::uint32_t e = 0; e < table_size_; ++e) {
     landmark_variable_[e] = -1;
-    if (table_state_[e] == 0) continue;  // only in unanchored graphs
+    fused_count_[e] = 0;
+  }
+  for (std::uint32_t g = 0; g < num_graphs_; ++g) {
+    if (frames_[g].status != Status::kOk) continue;
+    for (std::uint32_t k = 0; k < graphs_[g].numLandmarks(); ++k) ++fused_count_[copy_landmark_[g * m + k]];
+  }
+  for (std::uint32_t g = 0; g < num_graphs_; ++g) {
+    if (frames_[g].status != Status::kOk) continue;
+    std::int32_t block = -1;
+    for (std::uint32_t k = 0; k < graphs_[g].numLandmarks(); ++k) {
+      const std::uint32_t e = copy_landmark_[g * m + k];
+      if (fused_count_[e] != 1) continue;
+      if (block < 0 || variable_dims_[block] == 2 * kMaxBlockLandmarks) {
+        block = static_cast<std::int32_t>(num_variables_);
+        variable_dims_[num_variables_++] = 0;
+      }
+      landmark_variable_[e] = block;
+      landmark_slot_[e] = static_cast<std::uint8_t>(variable_dims_[block] / 2);
+      variable_dims_[block] = static_cast<std::uint8_t>(variable_dims_[block] + 2);
+    }
+  }
+  for (std::uint32_t e = 0; e < table_size_; ++e) {
+    if (fused_count_[e] < 2) continue;  // private (placed above) or only in unanchored graphs
     landmark_variable_[e] = static_cast<std::int32_t>(num_variables_);
+    landmark_slot_[e] = 0;
     variable_dims_[num_variables_++] = 2;
   }
   DDF_TRY(system_.setVariables(Span<const std::uint8_t>(variable_dims_, num_variables_)));
+  for (std::uint32_t e = 0; e < table_size_; ++e)
+    if (landmark_variable_[e] >= 0)
+      landmark_offset_[e] = system_.offset(static_cast<linear::VarIndex>(landmark_variable_[e])) + 2u * landmark_slot_[e];
+  for (std::uint32_t v = 0; v < num_variables_; ++v) key_mark_[v] = 0;
+  key_epoch_ = 0;
   // Start feasible: every copy where its constraint puts it.
   for (std::uint32_t g = 0; g < num_graphs_; ++g) {
     if (frames_[g].status != Status::kOk) continue;
@@ -75,10 +110,29 @@ Status NeighborhoodMap::linearize() {
     const std::uint32_t n = graph.numLandmarks();
     const std::uint32_t rows = 2 * n;
     const bool has_frame = frame_variable_[g] >= 0;
-    std::uint32_t num_keys = 0;
-    if (has_frame) factor_keys_[num_keys++] = static_cast<linear::VarIndex>(frame_variable_[g]);
-    for (std::uint32_t k = 0; k < n; ++k)
-      factor_keys_[num_keys++] = static_cast<linear::VarIndex>(landmark_variable_[copy_landmark_[g * m + k]]);
+    // Keys: the frame, then each landmark variable once (a private block serves several copies);
+    // copy_column_[k] is where copy k's two columns sit in the factor.
+    std::uint32_t num_keys = 0, cols = 0;
+    if (++key_epoch_ == 0) {  // a fresh mark per factor; on wrap-around, forget the old ones
+      for (std::uint32_t v = 0; v < num_variables_; ++v) key_mark_[v] = 0;
+      key_epoch_ = 1;
+    }
+    const std::uint32_t mark = key_epoch_;
+    if (has_frame) {
+      factor_keys_[num_keys++] = static_cast<linear::VarIndex>(frame_variable_[g]);
+      cols = 3;
+    }
+    for (std::uint32_t k = 0; k < n; ++k) {
+      const std::uint32_t e = copy_landmark_[g * m + k];
+      const std::uint32_t v = static_cast<std::uint32_t>(landmark_variable_[e]);
+      if (key_mark_[v] != mark) {
+        key_mark_[v] = mark;
+        key_column_[v] = cols;
+        factor_keys_[num_keys++] = v;
+        cols += system_.dim(v);
+      }
+      copy_column_[k] = key_column_[v] + 2u * landmark_slot_[e];
+    }
     linear::FactorView view;
     DDF_TRY(system_.addFactor(Span<const linear::VarIndex>(factor_keys_, num_keys), rows, &view));
 
@@ -93,7 +147,6 @@ Status NeighborhoodMap::linearize() {
       t[2 * k] = copy.x + lin.c(0) - graph.linearizationPoint()[2 * k];
       t[2 * k + 1] = copy.y + lin.c(1) - graph.linearizationPoint()[2 * k + 1];
     }
-    const std::uint32_t landmark_col = has_frame ? 3 : 0;
     for (std::uint32_t i = 0; i < rows; ++i) {
       Scalar rhs = graph.d()[i];
       for (std::uint32_t j = i; j < rows; ++j) rhs -= graph.R(i, j) * t[j];
@@ -103,8 +156,8 @@ Status NeighborhoodMap::linearize() {
         const CopyLinearization& lin = copy_lin_[g * m + k];
         const Scalar r0 = rAt(graph, i, 2 * k);
         const Scalar r1 = graph.R(i, 2 * k + 1);
-        view.at(i, landmark_col + 2 * k) = r0 * lin.J_landmark(0, 0) + r1 * lin.J_landmark(1, 0);
-        view.at(i, landmark_col + 2 * k + 1) = r0 * lin.J_landmark(0, 1) + r1 * lin.J_landmark(1, 1);
+        view.at(i, copy_column_[k]) = r0 * lin.J_landmark(0, 0) + r1 * lin.J_landmark(1, 0);
+        view.at(i, copy_column_[k] + 1) = r0 * lin.J_landmark(0, 1) + r1 * lin.J_landmark(1, 1);
         if (has_frame)
           for (std::uint32_t c = 0; c < 3; ++c) view.at(i, c) += r0 * lin.J_frame(0, c) + r1 * lin.J_frame(1, c);
       }
@@ -176,7 +229,7 @@ void NeighborhoodMap::computeCandidate(const Scalar* delta, bool second_order_co
   const std::uint32_t m = config_.max_graph_landmarks;
   for (std::uint32_t e = 0; e < table_size_; ++e) {
     if (landmark_variable_[e] < 0) continue;
-    const Scalar* step = delta + system_.offset(static_cast<linear::VarIndex>(landmark_variable_[e]));
+    const Scalar* step = delta + landmark_offset_[e];
     candidate_points_[e] = geometry::Point2(table_points_[e].x + step[0], table_points_[e].y + step[1]);
   }
   for (std::uint32_t g = 0; g < num_graphs_; ++g) {
@@ -195,7 +248,7 @@ void NeighborhoodMap::computeCandidate(const Scalar* delta, bool second_order_co
         continue;
       }
       const CopyLinearization& lin = copy_lin_[g * m + k];
-      const Scalar* step = delta + system_.offset(static_cast<linear::VarIndex>(landmark_variable_[copy_landmark_[g * m + k]]));
+      const Scalar* step = delta + landmark_offset_[copy_landmark_[g * m + k]];
       const Vec2 copy_step = lin.c + lin.J_frame * frame_step + lin.J_landmark * Vec2(step[0], step[1]);
       const geometry::Point2& copy = copies_[g * m + k];
       candidate_copies_[g * m + k] = geometry::Point2(copy.x + copy_step(0), copy.y + copy_step(1));
@@ -329,7 +382,7 @@ Status NeighborhoodMap::landmarkCovariance(LandmarkId id, Mat2* covariance) {
     DDF_TRY(solver_.factorize(system_, ordering_, nullptr));
     covariance_ready_ = true;
   }
-  const std::uint32_t offset = system_.offset(static_cast<linear::VarIndex>(landmark_variable_[entry]));
+  const std::uint32_t offset = landmark_offset_[entry];
   for (int c = 0; c < 2; ++c) {
     for (std::uint32_t i = 0; i < system_.totalDim(); ++i) covariance_scratch_[i] = 0;
     covariance_scratch_[offset + c] = 1;

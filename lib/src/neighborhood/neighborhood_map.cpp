@@ -85,6 +85,9 @@ Status NeighborhoodMap::layOut(Arena& arena, const NeighborhoodConfig& config) {
   candidate_points_ = arena.allocate<geometry::Point2>(l);
   table_state_ = arena.allocate<std::uint8_t>(l);
   landmark_variable_ = arena.allocate<std::int32_t>(l);
+  landmark_slot_ = arena.allocate<std::uint8_t>(l);
+  landmark_offset_ = arena.allocate<std::uint32_t>(l);
+  fused_count_ = arena.allocate<std::uint16_t>(l);
   landmark_ids_ = arena.allocate<LandmarkId>(l);
   landmarks_ = arena.allocate<geometry::Point2>(l);
   align_a_ = arena.allocate<geometry::Point2>(m);
@@ -92,6 +95,9 @@ Status NeighborhoodMap::layOut(Arena& arena, const NeighborhoodConfig& config) {
   row_scratch_ = arena.allocate<Scalar>(2 * static_cast<std::size_t>(m));
   variable_dims_ = arena.allocate<std::uint8_t>(k + l);
   factor_keys_ = arena.allocate<linear::VarIndex>(m + 1);
+  copy_column_ = arena.allocate<std::uint32_t>(m);
+  key_mark_ = arena.allocate<std::uint32_t>(k + l);
+  key_column_ = arena.allocate<std::uint32_t>(k + l);
   DDF_TRY(system_.init(arena, systemCapacity(config)));
   DDF_TRY(ordering_.init(arena, k + l));
   DDF_TRY(minimum_degree_.init(arena, k + l));

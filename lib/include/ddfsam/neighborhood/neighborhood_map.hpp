@@ -185,6 +185,9 @@ class NeighborhoodMap {
   geometry::Point2* candidate_points_ = nullptr;
   std::uint8_t* table_state_ = nullptr;             // 0 unknown, 1 initialized
   std::int32_t* landmark_variable_ = nullptr;       // per table entry: its variable, or -1
+  std::uint8_t* landmark_slot_ = nullptr;           // ... its place in that variable (private blocks)
+  std::uint32_t* landmark_offset_ = nullptr;        // ... its first unknown in the step vector
+  std::uint16_t* fused_count_ = nullptr;            // ... how many fused graphs hold it
   // Results (the fused landmarks, in id order).
   LandmarkId* landmark_ids_ = nullptr;
   geometry::Point2* landmarks_ = nullptr;
@@ -196,6 +199,10 @@ class NeighborhoodMap {
   // Solver.
   std::uint8_t* variable_dims_ = nullptr;
   linear::VarIndex* factor_keys_ = nullptr;
+  std::uint32_t* copy_column_ = nullptr;            // per copy of the graph being linearized
+  std::uint32_t* key_mark_ = nullptr;               // per variable: last factor that took it as a key
+  std::uint32_t* key_column_ = nullptr;             // ... and its first column there
+  std::uint32_t key_epoch_ = 0;
   std::uint32_t num_variables_ = 0;
   linear::LinearSystem system_;
   linear::Ordering ordering_;
