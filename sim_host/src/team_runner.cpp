@@ -322,7 +322,11 @@ TeamRunResult runDdfTeam(const Scenario& scenario, const TeamRunOptions& options
       const geometry::Pose2 p = m.robot.localMap().pose(k).value();
       o.local_poses.push_back(PoseXYT{double(p.x()), double(p.y()), double(p.theta())});
     }
-    if (!m.has_map && o.status == Status::kOk) {
+    if (!m.has_map && !m.alive && !m.failed) {
+      // A scheduled death before the first share: nothing failed, there is just no map to show.
+      o.status = Status::kOk;
+      o.message = "robot " + std::to_string(m.data->id) + ": died before it had a neighbourhood map";
+    } else if (!m.has_map && o.status == Status::kOk) {
       o.status = Status::kNotFound;
       o.message = "robot " + std::to_string(m.data->id) + ": never had a neighbourhood map (no blob of its own)";
     }

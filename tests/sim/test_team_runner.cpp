@@ -144,6 +144,21 @@ TEST_CASE("Team runner: a robot that rejoins catches up with its logged data and
   CHECK(naive.robots[0].records_held == naive.robots[0].records_total);
 }
 
+TEST_CASE("Team runner: a robot killed before its first share fails nothing and leaves no map", "[sim][team]") {
+  const Scenario scenario = smallTeam(3, 30, 17);
+  TeamRunOptions options = fastRadio();
+  options.kills.push_back(KillEvent{scenario.robots[2].id, 5});  // its first share would be at step 9
+  const TeamRunResult run = runDdfTeam(scenario, options);
+  REQUIRE(run.status == Status::kOk);
+  CHECK(run.robots[2].shares == 0);
+  CHECK(run.robots[2].landmarks.empty());
+  CHECK(run.robots[2].message.find("died before") != std::string::npos);
+  for (std::size_t r : {std::size_t(0), std::size_t(1)}) {
+    CHECK(run.robots[r].graphs_fused == 2);
+    CHECK(slotOf(run.robots[r], run.robots[2].id) == nullptr);
+  }
+}
+
 TEST_CASE("Team runner: with K smaller than the team no robot holds or fuses more than K graphs", "[sim][team]") {
   const Scenario scenario = smallTeam(5, 30, 9);
   TeamRunOptions options = fastRadio();
