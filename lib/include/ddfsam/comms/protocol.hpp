@@ -68,7 +68,7 @@ struct ProtocolStats {
   std::uint32_t requests_busy = 0;      ///< REQUESTs dropped because the outbound table was full
   std::uint32_t requests_postponed = 0;  ///< our REQUESTs put off because we heard another robot ask the
                                         ///< same server for every fragment we miss (the answer is broadcast)
-  std::uint32_t fragments_received = 0;   ///< new fragments stored into a transfer (asked for or overheard)
+  std::uint32_t fragments_received = 0;   ///< fragments stored into a transfer for the first time (asked for or overheard)
   std::uint32_t fragments_duplicate = 0;  ///< fragments already held (harmless)
   std::uint32_t fragments_mismatched = 0;  ///< DATA whose robot and sequence match a transfer but whose
                                            ///< timestamp, length, fragment size or count do not
