@@ -17,6 +17,14 @@ option(DDFSAM_BUILD_SIM "Build the host simulation (sim_host/)" ${_ddfsam_host_d
 option(DDFSAM_BUILD_BENCHMARKS "Build the benchmark programs" ${_ddfsam_host_default})
 option(DDFSAM_SANITIZE "Build everything with ASan+UBSan (host only)" OFF)
 option(DDFSAM_BUILD_PORT "Build port/ (POSIX node on Linux, bare-metal demo for Generic)" OFF)
+# x86-64 only: a second build of the Householder kernel with AVX, chosen at run time on CPUs that
+# have it (same results, bitwise). The rest of the library keeps the baseline instruction set.
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$" AND CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  set(_ddfsam_avx_default ON)
+else()
+  set(_ddfsam_avx_default OFF)
+endif()
+option(DDFSAM_AVX_KERNEL "x86-64: add the AVX Householder kernel, picked at run time" ${_ddfsam_avx_default})
 set(DDFSAM_SCALAR "double" CACHE STRING "Floating-point type of the library: double or float")
 set_property(CACHE DDFSAM_SCALAR PROPERTY STRINGS double float)
 if(NOT DDFSAM_SCALAR STREQUAL "double" AND NOT DDFSAM_SCALAR STREQUAL "float")

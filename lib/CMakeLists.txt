@@ -6,6 +6,10 @@ target_include_directories(ddfsam SYSTEM PUBLIC ${DDFSAM_EIGEN_INCLUDE_DIR})
 if(DDFSAM_SCALAR STREQUAL "float")
   target_compile_definitions(ddfsam PUBLIC DDFSAM_SCALAR_FLOAT=1)
 endif()
+if(DDFSAM_AVX_KERNEL)
+  target_compile_definitions(ddfsam PRIVATE DDFSAM_AVX_KERNEL=1)
+  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/linear/householder_avx.cpp PROPERTIES COMPILE_OPTIONS -mavx)
+endif()
 # Eigen is used only for fixed-size blocks; no OpenMP, no threads.
 target_compile_definitions(ddfsam PUBLIC EIGEN_DONT_PARALLELIZE)
 target_compile_options(ddfsam PRIVATE -Wall -Wextra -Werror -fno-exceptions -fno-rtti

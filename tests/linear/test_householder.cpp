@@ -233,3 +233,40 @@ TEST_CASE("householderTriangularize: a column without a pivot does not advance t
   CHECK(pivots == std::vector<int>{0, -1, 1, 2});
   CHECK(relativeGramError(before, b.dense()) <= kRelTol);
 }
+
+TEST_CASE("householderTriangularize: the run-time kernel is bitwise the portable one, at every width", "[linear][householder]") {
+  // On x86-64 with AVX the dispatched kernel is a 32-byte-vector build; elsewhere both calls run
+  // the same code. Every width from 1 to 70 covers each chunk size and every column tail (up to
+  // seven columns: eight float lanes), with and without a staircase.
+  INFO("kernel: " << ddfsam::linear::householderKernelName());
+  std::mt19937 rng(2024);
+  std::uniform_int_distribution<int> extra_rows(0, 12);
+  for (int n = 1; n <= 70; ++n) {
+    for (int staircase = 0; staircase < 2; ++staircase) {
+      const int m = n / 2 + 1 + extra_rows(rng);
+      Buffer a = randomBuffer(rng, m, n, n + 1);
+      std::vector<int> row_end(n, m);
+      if (staircase) {
+        // Row i leads at column i / 2 (zeros before it), so the staircase has steps of two rows.
+        for (int i = 0; i < m; ++i)
+          for (int j = 0; j < std::min(i / 2, n); ++j) a.at(i, j) = 0;
+        for (int j = 0; j < n; ++j) row_end[j] = std::min(m, 2 * j + 2);
+      }
+      Buffer b = a;
+      std::vector<Scalar> work(static_cast<std::size_t>(n));
+      std::vector<int> pivots_a(n), pivots_b(n);
+      const int* ends = staircase ? row_end.data() : nullptr;
+      const int pa = householderTriangularize(a.data.data(), m, n, a.lda, n, ends, pivots_a.data(), work.data());
+      const int pb = ddfsam::linear::householderTriangularizePortable(b.data.data(), m, n, b.lda, n, ends,
+                                                                      pivots_b.data(), work.data());
+      INFO("m = " << m << ", n = " << n << ", staircase " << staircase);
+      CHECK(pa == pb);
+      CHECK(pivots_a == pivots_b);
+      CHECK(a.data == b.data);
+    }
+  }
+  for (int n = 1; n <= 40; ++n) {
+    Buffer b = randomBuffer(rng, n + 3, n, n);
+    checkTriangularize(b, std::min(n, n + 3));
+  }
+}

@@ -1,331 +1,57 @@
+// The kernel's entry point: picks the widest instantiation of householder_kernel.hpp the CPU
+// runs. On x86-64 that is the AVX one where the CPU (and the OS, which must save the wider
+// registers) supports it; everywhere else the one compiled for the build's own target.
 #include "ddfsam/linear/householder.hpp"
 
-#include <cmath>
-#include <cstring>
+#include "householder_kernel.hpp"
 
 namespace ddfsam::linear {
 
 namespace {
 
-// The trailing update is register-tiled: for a chunk of columns the reflector products
-// w = tau v^T A(:, chunk) stay in registers across the read pass over the rows and the write pass
-// A(:, chunk) -= v w^T that follows, so w never round-trips through memory. Each column is still
-// summed in row order, as the plain two-pass algorithm does. Reflectors are applied in pairs when
-// possible (compact WY with two columns): one read pass and one write pass apply both.
-//
 // Where the target has IEEE SIMD for Scalar, the chunks are GCC vector extensions (16 bytes:
 // SSE2, AArch64 NEON); elsewhere (Cortex-M7, ARMv7, whose NEON GCC does not use for IEEE float,
 // other compilers) they are plain scalars, which stay in FPU registers (generic vectors would be
 // lowered through the stack there).
 #if defined(__GNUC__) && (defined(__SSE2__) || defined(__aarch64__))
-typedef Scalar Vec __attribute__((vector_size(16)));
+typedef Scalar BuildVec __attribute__((vector_size(16)));
 #else
-typedef Scalar Vec;
+typedef Scalar BuildVec;
 #endif
-constexpr int kLanes = static_cast<int>(sizeof(Vec) / sizeof(Scalar));
-// Widest chunk, in Vecs: the two accumulator sets of the paired kernel (2 kWide Vecs) plus the
-// reflector coefficients fit 16 registers (x86-64 SSE2, fpv5-d16).
-constexpr int kWide = 4;
-
-template <typename T>
-inline T load(const Scalar* p) {
-  T v;
-  std::memcpy(&v, p, sizeof v);
-  return v;
-}
-template <typename T>
-inline void store(Scalar* p, const T& v) {
-  std::memcpy(p, &v, sizeof v);
-}
-// Scalars directly: memcpy would not assume their alignment, which costs on ARM.
-template <>
-inline Scalar load<Scalar>(const Scalar* p) {
-  return *p;
-}
-template <>
-inline void store<Scalar>(Scalar* p, const Scalar& v) {
-  *p = v;
-}
-
-// A reflector H = I - tau u u^T on rows p..p+rows-1 of one column: u_p = h, and u_i for i > p is
-// stored in the column itself (below the pivot, which already holds beta).
-struct Reflector {
-  Scalar h;
-  Scalar tau;
-};
-
-// Rows p..p+rows-1 of a chunk of columns: `col` points at (p, first column of the chunk), `u` at
-// (p, reflector column).
-template <typename T, int NV>
-inline void applyOneChunk(Scalar* __restrict col, const Scalar* __restrict u, long stride, int rows, Reflector r) {
-  constexpr int L = static_cast<int>(sizeof(T) / sizeof(Scalar));
-  T w[NV];
-#pragma GCC unroll 8
-  for (int c = 0; c < NV; ++c) w[c] = r.h * load<T>(col + c * L);
-  for (int i = 1; i < rows; ++i) {
-    const Scalar ui = u[i * stride];
-    const Scalar* row = col + i * stride;
-#pragma GCC unroll 8
-    for (int c = 0; c < NV; ++c) w[c] += ui * load<T>(row + c * L);
-  }
-#pragma GCC unroll 8
-  for (int c = 0; c < NV; ++c) {
-    w[c] *= r.tau;
-    store<T>(col + c * L, load<T>(col + c * L) - r.h * w[c]);
-  }
-  for (int i = 1; i < rows; ++i) {
-    const Scalar ui = u[i * stride];
-    Scalar* row = col + i * stride;
-#pragma GCC unroll 8
-    for (int c = 0; c < NV; ++c) store<T>(row + c * L, load<T>(row + c * L) - ui * w[c]);
-  }
-}
-
-// Two reflectors at once: u1 on rows p..p+rows1-1 (column of `u1`), u2 on rows p+1..p+rows2-1
-// (column of `u2`), rows2 >= rows1 >= 2. With s = u2^T u1, H2 H1 A = A - u1 w1^T - u2 w2^T where
-// w1 = tau1 A^T u1 and w2 = tau2 (A^T u2 - s w1).
-template <typename T, int NV>
-inline void applyTwoChunk(Scalar* __restrict col, const Scalar* __restrict u1, const Scalar* __restrict u2, long stride,
-                          int rows1, int rows2, Reflector r1, Reflector r2, Scalar s) {
-  constexpr int L = static_cast<int>(sizeof(T) / sizeof(Scalar));
-  T w1[NV], w2[NV];
-  const Scalar u11 = u1[stride];
-#pragma GCC unroll 8
-  for (int c = 0; c < NV; ++c) {
-    const T x = load<T>(col + stride + c * L);
-    w1[c] = r1.h * load<T>(col + c * L);
-    w1[c] += u11 * x;
-    w2[c] = r2.h * x;
-  }
-  int i = 2;
-  for (; i < rows1; ++i) {
-    const Scalar a1 = u1[i * stride];
-    const Scalar a2 = u2[i * stride];
-    const Scalar* row = col + i * stride;
-#pragma GCC unroll 8
-    for (int c = 0; c < NV; ++c) {
-      const T x = load<T>(row + c * L);
-      w1[c] += a1 * x;
-      w2[c] += a2 * x;
-    }
-  }
-  for (; i < rows2; ++i) {
-    const Scalar a2 = u2[i * stride];
-    const Scalar* row = col + i * stride;
-#pragma GCC unroll 8
-    for (int c = 0; c < NV; ++c) w2[c] += a2 * load<T>(row + c * L);
-  }
-#pragma GCC unroll 8
-  for (int c = 0; c < NV; ++c) {
-    w1[c] *= r1.tau;
-    w2[c] = r2.tau * (w2[c] - s * w1[c]);
-    store<T>(col + c * L, load<T>(col + c * L) - r1.h * w1[c]);
-    store<T>(col + stride + c * L, (load<T>(col + stride + c * L) - u11 * w1[c]) - r2.h * w2[c]);
-  }
-  for (i = 2; i < rows1; ++i) {
-    const Scalar a1 = u1[i * stride];
-    const Scalar a2 = u2[i * stride];
-    Scalar* row = col + i * stride;
-#pragma GCC unroll 8
-    for (int c = 0; c < NV; ++c) store<T>(row + c * L, (load<T>(row + c * L) - a1 * w1[c]) - a2 * w2[c]);
-  }
-  for (; i < rows2; ++i) {
-    const Scalar a2 = u2[i * stride];
-    Scalar* row = col + i * stride;
-#pragma GCC unroll 8
-    for (int c = 0; c < NV; ++c) store<T>(row + c * L, load<T>(row + c * L) - a2 * w2[c]);
-  }
-}
-
-// Applies the reflector in column j from row p to columns first..n-1.
-void applyOne(Scalar* a, long stride, int j, int p, int rows, int first, int n, Reflector r) {
-  Scalar* base = a + p * stride;
-  const Scalar* u = base + j;
-  int c = first;
-  for (; c + kWide * kLanes <= n; c += kWide * kLanes) applyOneChunk<Vec, kWide>(base + c, u, stride, rows, r);
-  if (kWide > 2 && c + 2 * kLanes <= n) {
-    applyOneChunk<Vec, 2>(base + c, u, stride, rows, r);
-    c += 2 * kLanes;
-  }
-  if (c + kLanes <= n) {
-    applyOneChunk<Vec, 1>(base + c, u, stride, rows, r);
-    c += kLanes;
-  }
-  switch (n - c) {
-    case 3: applyOneChunk<Scalar, 3>(base + c, u, stride, rows, r); break;
-    case 2: applyOneChunk<Scalar, 2>(base + c, u, stride, rows, r); break;
-    case 1: applyOneChunk<Scalar, 1>(base + c, u, stride, rows, r); break;
-    default: break;
-  }
-}
-
-// Applies H2 H1 (H1 in column j from row p, H2 in column j + 1 from row p + 1) to columns
-// first..n-1.
-void applyTwo(Scalar* a, long stride, int j, int p, int rows1, int rows2, int first, int n, Reflector r1,
-              Reflector r2, Scalar s) {
-  Scalar* base = a + p * stride;
-  const Scalar* u1 = base + j;
-  const Scalar* u2 = base + j + 1;
-  int c = first;
-  for (; c + kWide * kLanes <= n; c += kWide * kLanes)
-    applyTwoChunk<Vec, kWide>(base + c, u1, u2, stride, rows1, rows2, r1, r2, s);
-  if (kWide > 2 && c + 2 * kLanes <= n) {
-    applyTwoChunk<Vec, 2>(base + c, u1, u2, stride, rows1, rows2, r1, r2, s);
-    c += 2 * kLanes;
-  }
-  if (c + kLanes <= n) {
-    applyTwoChunk<Vec, 1>(base + c, u1, u2, stride, rows1, rows2, r1, r2, s);
-    c += kLanes;
-  }
-  switch (n - c) {
-    case 3: applyTwoChunk<Scalar, 3>(base + c, u1, u2, stride, rows1, rows2, r1, r2, s); break;
-    case 2: applyTwoChunk<Scalar, 2>(base + c, u1, u2, stride, rows1, rows2, r1, r2, s); break;
-    case 1: applyTwoChunk<Scalar, 1>(base + c, u1, u2, stride, rows1, rows2, r1, r2, s); break;
-    default: break;
-  }
-}
-
-enum class Pivot { kNone, kTrivial, kReflector, kScaledReflector };
-
-// Builds the reflector that maps x = (x_0 .. x_{rows-1}) (stride apart) to beta e_0, given
-// sum = sum of x_i^2 (unused when rows == 1), and stores beta in x_0.
-// kNone: x is zero. kTrivial: a single row, already triangular (x untouched).
-// kReflector: u_0 = x_0 - beta, u_i = x_i kept as they are, tau = 2 / u^T u.
-// kScaledReflector: x was too large or too small to square safely; u = (1, x_i / (x_0 - beta))
-// with the x_i rescaled in place, as LAPACK does, and the norm taken on x / max|x_i|.
-Pivot makeReflector(Scalar* x, long stride, int rows, Scalar sum, Reflector* r) {
-  if (rows == 1) return std::abs(x[0]) > 0 ? Pivot::kTrivial : Pivot::kNone;
-  // The plain sum of squares neither overflows nor loses anything relevant to underflow while it
-  // stays well inside the exponent range (bounds are powers of two, so compared exactly); the
-  // window is kept narrow enough that the unnormalized u (entries up to the norm) cannot push
-  // w = tau A^T u out of range before |A| itself nears it. Outside it, and for zero or NaN, the
-  // careful path normalizes as before.
-  constexpr Scalar kLow = sizeof(Scalar) == 4 ? Scalar(0x1p-40) : Scalar(0x1p-600);
-  constexpr Scalar kHigh = sizeof(Scalar) == 4 ? Scalar(0x1p40) : Scalar(0x1p600);
-  const Scalar alpha = x[0];
-  if (sum >= kLow && sum <= kHigh) {
-    const Scalar norm = std::sqrt(sum);
-    const Scalar beta = alpha >= 0 ? -norm : norm;  // opposite sign of alpha: no cancellation
-    // u^T u = (alpha - beta)^2 + sum - alpha^2 = 2 beta (beta - alpha).
-    r->h = alpha - beta;
-    r->tau = Scalar(1) / (beta * (beta - alpha));
-    x[0] = beta;
-    return Pivot::kReflector;
-  }
-  Scalar scale = 0;
-  for (int i = 0; i < rows; ++i) {
-    const Scalar v = std::abs(x[i * stride]);
-    if (v > scale) scale = v;
-  }
-  if (scale == 0) return Pivot::kNone;
-  const Scalar inv_scale = Scalar(1) / scale;
-  Scalar scaled = 0;
-  for (int i = 0; i < rows; ++i) {
-    const Scalar v = x[i * stride] * inv_scale;
-    scaled += v * v;
-  }
-  const Scalar norm = scale * std::sqrt(scaled);
-  const Scalar beta = alpha >= 0 ? -norm : norm;
-  r->h = 1;
-  r->tau = (beta - alpha) / beta;
-  const Scalar inv_v0 = Scalar(1) / (alpha - beta);
-  for (int i = 1; i < rows; ++i) x[i * stride] *= inv_v0;
-  x[0] = beta;
-  return Pivot::kScaledReflector;
-}
-
-inline Scalar sumOfSquares(const Scalar* x, long stride, int rows) {
-  Scalar sum = 0;
-  for (int i = 0; i < rows; ++i) sum += x[i * stride] * x[i * stride];
-  return sum;
-}
-
-inline bool isReflector(Pivot r) { return r == Pivot::kReflector || r == Pivot::kScaledReflector; }
 
 }  // namespace
 
-int householderTriangularize(Scalar* a, int m, int n, int stride, int k, const int* row_end,
-                             int* pivot_of_column, Scalar* work) {
-  (void)work;  // the reflector products live in registers
-  const long ld = stride;
-  auto endOf = [&](int j) {
-    const int end = row_end != nullptr ? row_end[j] : m;
-    return end > m ? m : end;
-  };
-  auto setPivot = [&](int j, int row) {
-    if (pivot_of_column != nullptr) pivot_of_column[j] = row;
-  };
-  int p = 0;
-  int j = 0;
-  while (j < k) {
-    const int end1 = endOf(j);
-    if (p >= end1) {
-      setPivot(j, -1);
-      ++j;
-      continue;
-    }
-    Scalar* x1 = a + p * ld + j;
-    const int rows1 = end1 - p;
-    Reflector r1{};
-    const Pivot k1 = makeReflector(x1, ld, rows1, rows1 > 1 ? sumOfSquares(x1, ld, rows1) : Scalar(0), &r1);
-    if (k1 == Pivot::kNone) {
-      setPivot(j, -1);
-      ++j;
-      continue;
-    }
-    setPivot(j, p);
-    if (k1 == Pivot::kTrivial) {
-      ++p;
-      ++j;
-      continue;
-    }
-    const int end2 = j + 1 < k ? endOf(j + 1) : 0;
-    if (end2 >= end1) {
-      // Pair: bring column j + 1 up to date with H1 (summing its squares below row p on the way),
-      // build its reflector, then apply both to the rest in one read pass and one write pass.
-      const int rows2 = end2 - p;  // counted from row p; H2 spans rows p+1..end2-1
-      Scalar* x2 = x1 + 1;
-      Scalar w = r1.h * x2[0];
-      for (int i = 1; i < rows1; ++i) w += x1[i * ld] * x2[i * ld];
-      w *= r1.tau;
-      x2[0] -= r1.h * w;
-      x2[ld] -= x1[ld] * w;
-      Scalar sum2 = x2[ld] * x2[ld];
-      Scalar dot = 0;  // sum over rows below p+1 of u1_i x2_i
-      int i = 2;
-      for (; i < rows1; ++i) {
-        const Scalar v = x2[i * ld] - x1[i * ld] * w;
-        x2[i * ld] = v;
-        sum2 += v * v;
-        dot += x1[i * ld] * v;
-      }
-      for (; i < rows2; ++i) sum2 += x2[i * ld] * x2[i * ld];
-      Reflector r2{};
-      const Pivot k2 = makeReflector(x2 + ld, ld, rows2 - 1, sum2, &r2);
-      setPivot(j + 1, k2 == Pivot::kNone ? -1 : p + 1);
-      if (isReflector(k2)) {
-        if (k2 == Pivot::kScaledReflector) {
-          dot = 0;
-          for (i = 2; i < rows1; ++i) dot += x1[i * ld] * x2[i * ld];
-        }
-        const Scalar s = r2.h * x1[ld] + dot;
-        applyTwo(a, ld, j, p, rows1, rows2, j + 2, n, r1, r2, s);
-        for (i = 1; i < rows1; ++i) x1[i * ld] = 0;
-        for (i = 2; i < rows2; ++i) x2[i * ld] = 0;
-      } else {
-        applyOne(a, ld, j, p, rows1, j + 2, n, r1);
-        for (i = 1; i < rows1; ++i) x1[i * ld] = 0;
-      }
-      p += k2 == Pivot::kNone ? 1 : 2;
-      j += 2;
-      continue;
-    }
-    applyOne(a, ld, j, p, rows1, j + 1, n, r1);
-    for (int i = 1; i < rows1; ++i) x1[i * ld] = 0;
-    ++p;
-    ++j;
-  }
-  return p;
+#if defined(DDFSAM_AVX_KERNEL)
+// householder_avx.cpp.
+int householderTriangularizeAvx(Scalar* a, int m, int n, int stride, int k, const int* row_end, int* pivot_of_column,
+                                Scalar* work);
+#endif
+
+int householderTriangularize(Scalar* a, int m, int n, int stride, int k, const int* row_end, int* pivot_of_column,
+                             Scalar* work) {
+#if defined(DDFSAM_AVX_KERNEL)
+  // A load and a test: libgcc reads the CPU model once, in a constructor (called before that, the
+  // check says no and the portable kernel runs, which gives the same result).
+  if (__builtin_cpu_supports("avx")) return householderTriangularizeAvx(a, m, n, stride, k, row_end, pivot_of_column, work);
+#endif
+  return triangularize<BuildVec>(a, m, n, stride, k, row_end, pivot_of_column, work);
+}
+
+int householderTriangularizePortable(Scalar* a, int m, int n, int stride, int k, const int* row_end,
+                                     int* pivot_of_column, Scalar* work) {
+  return triangularize<BuildVec>(a, m, n, stride, k, row_end, pivot_of_column, work);
+}
+
+const char* householderKernelName() {
+#if defined(DDFSAM_AVX_KERNEL)
+  if (__builtin_cpu_supports("avx")) return "avx";
+#endif
+  if (sizeof(BuildVec) == sizeof(Scalar)) return "scalar";
+#if defined(__aarch64__)
+  return "neon";
+#else
+  return "sse2";
+#endif
 }
 
 }  // namespace ddfsam::linear

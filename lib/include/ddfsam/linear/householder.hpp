@@ -25,7 +25,18 @@ namespace ddfsam::linear {
 /// `pivot_of_column` (optional, k entries) receives each column's pivot row, or -1.
 /// `work` must hold n scalars. The reflectors are not kept (the solver never needs Q); a pivot
 /// may come out with either sign.
+///
+/// On x86-64 hosts with AVX a 32-byte-vector build of the same kernel runs (chosen at run time);
+/// its results are bitwise those of the baseline build, only faster.
 int householderTriangularize(Scalar* a, int m, int n, int stride, int k, const int* row_end,
                              int* pivot_of_column, Scalar* work);
+
+/// The same, always with the kernel compiled for the build's baseline target (no run-time
+/// choice): what the tests compare the dispatched kernel against.
+int householderTriangularizePortable(Scalar* a, int m, int n, int stride, int k, const int* row_end,
+                                     int* pivot_of_column, Scalar* work);
+
+/// The kernel householderTriangularize runs here: "avx", "sse2", "neon" or "scalar".
+const char* householderKernelName();
 
 }  // namespace ddfsam::linear
