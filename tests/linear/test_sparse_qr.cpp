@@ -436,6 +436,14 @@ TEST_CASE("SparseQr with damping equals the dense solve of the stacked system A 
       CHECK(relErr(solveX(solver.qr, n), x_ref) <= kTol);
       CHECK(std::abs(solver.qr.residualSquaredNorm() - min_cost) <= kTol * min_cost);
       checkFactorization(p, dense, solver.qr, orderer.ordering, &damping);
+      // Handing factorize the column squares it would compute itself changes nothing.
+      std::vector<Scalar> squares(n);
+      sys.system.columnSquaredNorms(squares.data());
+      std::vector<Scalar> x_given(n), x_own(n);
+      REQUIRE(solver.qr.solve(x_own.data()) == Status::kOk);
+      REQUIRE(solver.qr.factorize(sys.system, orderer.ordering, dmp.data(), squares.data()) == Status::kOk);
+      REQUIRE(solver.qr.solve(x_given.data()) == Status::kOk);
+      CHECK(x_given == x_own);
       // The same solver, factorized again without damping, gives the undamped answer.
       REQUIRE(solver.qr.factorize(sys.system, orderer.ordering) == Status::kOk);
       CHECK(relErr(solveX(solver.qr, n), denseSolve(dense.A, dense.b)) <= kTol);
@@ -953,6 +961,21 @@ TEST_CASE("LinearSystem: validation and capacity and views and residual", "[line
   CHECK(sys.numFactors() == 0);
   CHECK(sys.numVariables() == 3);
   CHECK(sys.residualSquaredNorm(x) == 0);
+}
+
+TEST_CASE("LinearSystem: columnSquaredNorms is the diagonal of the dense A^T A", "[linear][linear_system]") {
+  std::mt19937 rng(31);
+  for (std::uint32_t vars : {1u, 7u, 30u}) {
+    const ProblemSpec p = randomProblem(rng, vars, 2 * vars);
+    System sys;
+    REQUIRE(sys.build(p) == Status::kOk);
+    const Dense dense = assembleDense(p);
+    std::vector<Scalar> squares(p.totalDim(), Scalar(-1));
+    sys.system.columnSquaredNorms(squares.data());
+    const VectorXd diagonal = (dense.A.transpose() * dense.A).diagonal();
+    for (std::uint32_t i = 0; i < p.totalDim(); ++i)
+      CHECK(std::abs(static_cast<double>(squares[i]) - diagonal(i)) <= kTol * std::max(diagonal(i), 1.0));
+  }
 }
 
 TEST_CASE("SparseQr: scaling the whole system changes neither the solution nor the verdict", "[linear][sparse_qr]") {

@@ -241,11 +241,23 @@ Pivot makeReflector(Scalar* x, long stride, int rows, Scalar sum, Reflector* r) 
   return Pivot::kScaledReflector;
 }
 
-inline Scalar sumOfSquares(const Scalar* x, long stride, int rows) {
-  Scalar sum = 0;
-  for (int i = 0; i < rows; ++i) sum += x[i * stride] * x[i * stride];
-  return sum;
+// sum over i in [from, to) of a_i b_i, entries `stride` apart. Down a column the loads are strided
+// and each term is cheap, so one running sum would wait on its own additions (the latency of
+// an add per row); four interleaved sums keep the FPU busy. The order is fixed: deterministic.
+inline Scalar stridedDot(const Scalar* a, const Scalar* b, long stride, int from, int to) {
+  Scalar s0 = 0, s1 = 0, s2 = 0, s3 = 0;
+  int i = from;
+  for (; i + 4 <= to; i += 4) {
+    s0 += a[i * stride] * b[i * stride];
+    s1 += a[(i + 1) * stride] * b[(i + 1) * stride];
+    s2 += a[(i + 2) * stride] * b[(i + 2) * stride];
+    s3 += a[(i + 3) * stride] * b[(i + 3) * stride];
+  }
+  for (; i < to; ++i) s0 += a[i * stride] * b[i * stride];
+  return (s0 + s1) + (s2 + s3);
 }
+
+inline Scalar sumOfSquares(const Scalar* x, long stride, int rows) { return stridedDot(x, x, stride, 0, rows); }
 
 inline bool isReflector(Pivot r) { return r == Pivot::kReflector || r == Pivot::kScaledReflector; }
 
@@ -293,28 +305,38 @@ int triangularize(Scalar* a, int m, int n, int stride, int k, const int* row_end
       // build its reflector, then apply both to the rest in one read pass and one write pass.
       const int rows2 = end2 - p;  // counted from row p; H2 spans rows p+1..end2-1
       Scalar* x2 = x1 + 1;
-      Scalar w = r1.h * x2[0];
-      for (int i = 1; i < rows1; ++i) w += x1[i * ld] * x2[i * ld];
+      Scalar w = r1.h * x2[0] + stridedDot(x1, x2, ld, 1, rows1);
       w *= r1.tau;
       x2[0] -= r1.h * w;
       x2[ld] -= x1[ld] * w;
-      Scalar sum2 = x2[ld] * x2[ld];
-      Scalar dot = 0;  // sum over rows below p+1 of u1_i x2_i
+      // Two interleaved partial sums each, for the reason given at stridedDot.
+      Scalar sum2a = x2[ld] * x2[ld], sum2b = 0;
+      Scalar dota = 0, dotb = 0;  // sum over rows below p+1 of u1_i x2_i
       int i = 2;
+      for (; i + 2 <= rows1; i += 2) {
+        const Scalar va = x2[i * ld] - x1[i * ld] * w;
+        const Scalar vb = x2[(i + 1) * ld] - x1[(i + 1) * ld] * w;
+        x2[i * ld] = va;
+        x2[(i + 1) * ld] = vb;
+        sum2a += va * va;
+        sum2b += vb * vb;
+        dota += x1[i * ld] * va;
+        dotb += x1[(i + 1) * ld] * vb;
+      }
       for (; i < rows1; ++i) {
         const Scalar v = x2[i * ld] - x1[i * ld] * w;
         x2[i * ld] = v;
-        sum2 += v * v;
-        dot += x1[i * ld] * v;
+        sum2a += v * v;
+        dota += x1[i * ld] * v;
       }
-      for (; i < rows2; ++i) sum2 += x2[i * ld] * x2[i * ld];
+      Scalar dot = dota + dotb;
+      const Scalar sum2 = (sum2a + sum2b) + stridedDot(x2, x2, ld, i, rows2);
       Reflector r2{};
       const Pivot k2 = makeReflector(x2 + ld, ld, rows2 - 1, sum2, &r2);
       setPivot(j + 1, k2 == Pivot::kNone ? -1 : p + 1);
       if (isReflector(k2)) {
         if (k2 == Pivot::kScaledReflector) {
-          dot = 0;
-          for (i = 2; i < rows1; ++i) dot += x1[i * ld] * x2[i * ld];
+          dot = stridedDot(x1, x2, ld, 2, rows1);
         }
         const Scalar s = r2.h * x1[ld] + dot;
         applyTwo<Vec>(a, ld, j, p, rows1, rows2, j + 2, n, r1, r2, s);

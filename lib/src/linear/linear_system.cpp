@@ -76,16 +76,18 @@ Status LinearSystem::addFactor(Span<const VarIndex> keys, std::uint32_t rows, Fa
   return Status::kOk;
 }
 
-FactorView LinearSystem::factor(std::uint32_t f) const {
-  DDF_ASSERT(f < num_factors_);
-  const Header& h = headers_[f];
-  FactorView view;
-  view.keys = keys_ + h.first_key;
-  view.num_keys = h.num_keys;
-  view.rows = h.rows;
-  view.cols = h.cols;
-  view.data = scalars_ + h.data;
-  return view;
+void LinearSystem::columnSquaredNorms(Scalar* out) const {
+  for (std::uint32_t i = 0; i < totalDim(); ++i) out[i] = 0;
+  for (std::uint32_t f = 0; f < num_factors_; ++f) {
+    const FactorView view = factor(f);
+    for (std::uint32_t k = 0, col = 0; k < view.num_keys; ++k) {
+      const VarIndex v = view.keys[k];
+      Scalar* o = out + offsets_[v];
+      for (std::uint32_t j = 0; j < dims_[v]; ++j)
+        for (std::uint32_t r = 0; r < view.rows; ++r) o[j] += view.at(r, col + j) * view.at(r, col + j);
+      col += dims_[v];
+    }
+  }
 }
 
 Scalar LinearSystem::residualSquaredNorm(const Scalar* x) const {

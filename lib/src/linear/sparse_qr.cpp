@@ -116,7 +116,8 @@ Status SparseQr::allocateBlock(std::uint32_t num_keys, std::uint32_t rows, std::
   return Status::kOk;
 }
 
-Status SparseQr::factorize(const LinearSystem& system, const Ordering& ordering, const Scalar* damping) {
+Status SparseQr::factorize(const LinearSystem& system, const Ordering& ordering, const Scalar* damping,
+                           const Scalar* column_squares) {
   factorized_ = false;
   if (workspace_ == nullptr) return Status::kNotInitialized;
   const std::uint32_t nv = system.numVariables();
@@ -132,16 +133,13 @@ Status SparseQr::factorize(const LinearSystem& system, const Ordering& ordering,
   const std::size_t norm_bytes = alignUp(sizeof(Scalar) * system.totalDim(), kBlockAlign);
   if (norm_bytes > workspace_bytes_) return Status::kOutOfMemory;
   column_scale_ = reinterpret_cast<Scalar*>(workspace_);
-  for (std::uint32_t i = 0; i < system.totalDim(); ++i) column_scale_[i] = damping != nullptr ? damping[i] * damping[i] : 0;
-  for (std::uint32_t f = 0; f < nf; ++f) {
-    const FactorView view = system.factor(f);
-    for (std::uint32_t k = 0, col = 0; k < view.num_keys; ++k) {
-      Scalar* scale = column_scale_ + system.offset(view.keys[k]);
-      for (std::uint32_t j = 0; j < system.dim(view.keys[k]); ++j)
-        for (std::uint32_t r = 0; r < view.rows; ++r) scale[j] += view.at(r, col + j) * view.at(r, col + j);
-      col += system.dim(view.keys[k]);
-    }
+  if (column_squares != nullptr) {
+    for (std::uint32_t i = 0; i < system.totalDim(); ++i) column_scale_[i] = column_squares[i];
+  } else {
+    system.columnSquaredNorms(column_scale_);
   }
+  if (damping != nullptr)
+    for (std::uint32_t i = 0; i < system.totalDim(); ++i) column_scale_[i] += damping[i] * damping[i];
   for (std::uint32_t i = 0; i < system.totalDim(); ++i) column_scale_[i] = std::sqrt(column_scale_[i]);
   blocks_base_ = norm_bytes;
   bottom_ = blocks_base_;

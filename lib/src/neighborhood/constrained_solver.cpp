@@ -292,7 +292,7 @@ Status NeighborhoodMap::optimize(const NeighborhoodParams& params) {
       linearized_once = true;
       relinearize = false;
       ++linearizations;
-      nonlinear::jacobianColumnSquares(system_, ws.diagonal);
+      system_.columnSquaredNorms(ws.diagonal);
     }
     const Scalar merit = cost + penalty_ * l1;
     if (cost <= lm.absolute_cost_tolerance && violation <= params.constraint_tolerance) {
@@ -301,7 +301,7 @@ Status NeighborhoodMap::optimize(const NeighborhoodParams& params) {
     }
     const std::uint32_t n = system_.totalDim();
     nonlinear::dampingDiagonal(lm, ws.diagonal, n, lambda, ws.damping);
-    Status st = solver_.factorize(system_, ordering_, ws.damping);
+    Status st = solver_.factorize(system_, ordering_, ws.damping, ws.diagonal);
     ++summary.linear_solves;
     if (st == Status::kOk) st = solver_.solve(ws.delta);
     if (st != Status::kOk) {

@@ -7,6 +7,7 @@
 #include <cstdint>
 
 #include "ddfsam/core/arena.hpp"
+#include "ddfsam/core/assert.hpp"
 #include "ddfsam/core/scalar.hpp"
 #include "ddfsam/core/span.hpp"
 #include "ddfsam/core/status.hpp"
@@ -57,7 +58,21 @@ class LinearSystem {
   std::uint32_t offset(VarIndex v) const { return offsets_[v]; }
   /// Total dimension: the length of the solution vector.
   std::uint32_t totalDim() const { return offsets_[num_variables_]; }
-  FactorView factor(std::uint32_t f) const;
+  FactorView factor(std::uint32_t f) const {
+    DDF_ASSERT(f < num_factors_);
+    const Header& h = headers_[f];
+    FactorView view;
+    view.keys = keys_ + h.first_key;
+    view.num_keys = h.num_keys;
+    view.rows = h.rows;
+    view.cols = h.cols;
+    view.data = scalars_ + h.data;
+    return view;
+  }
+
+  /// Each column's sum of squares over all factors (the diagonal of A^T A, without forming it):
+  /// totalDim() entries.
+  void columnSquaredNorms(Scalar* out) const;
 
   /// r = A x - b over all factors; returns ||A x - b||^2. `x` has totalDim() entries.
   Scalar residualSquaredNorm(const Scalar* x) const;

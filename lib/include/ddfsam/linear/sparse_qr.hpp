@@ -56,8 +56,10 @@ class SparseQr {
   /// Eliminates every variable of `system` in `ordering` (which must cover all of them). If
   /// `damping` is given (system.totalDim() entries), the rows diag(damping) x = 0 are added on
   /// each variable, which is how Levenberg-Marquardt damps without forming normal equations.
-  /// kSingular if a variable is not determined by its rows.
-  Status factorize(const LinearSystem& system, const Ordering& ordering, const Scalar* damping = nullptr);
+  /// kSingular if a variable is not determined by its rows. `column_squares`, if given, is
+  /// system.columnSquaredNorms() (callers that have it already save recomputing it).
+  Status factorize(const LinearSystem& system, const Ordering& ordering, const Scalar* damping = nullptr,
+                   const Scalar* column_squares = nullptr);
 
   /// Back-substitution: x (system.totalDim() entries, variables at system.offset(v)) minimizing
   /// the factorized system. Requires a successful factorize().

@@ -79,8 +79,6 @@ class LmWorkspace {
   std::uint32_t capacity = 0;
 };
 
-/// Column sums of squares of A: the diagonal of A^T A, without forming it.
-void jacobianColumnSquares(const linear::LinearSystem& system, Scalar* out);
 /// ||b||^2 over all factors: twice the linear model's cost at a zero step.
 Scalar rhsSquaredNorm(const linear::LinearSystem& system);
 
@@ -142,13 +140,13 @@ LmSummary optimizeLm(Problem& problem, const LmParams& params, linear::LinearSys
         summary.status = Status::kCapacityExceeded;
         break;
       }
-      jacobianColumnSquares(system, ws.diagonal);
+      system.columnSquaredNorms(ws.diagonal);
       model_cost_at_zero = Scalar(0.5) * rhsSquaredNorm(system);
       relinearize = false;
     }
     const std::uint32_t n = system.totalDim();
     dampingDiagonal(params, ws.diagonal, n, lambda, ws.damping);
-    Status st = solver.factorize(system, ordering, ws.damping);
+    Status st = solver.factorize(system, ordering, ws.damping, ws.diagonal);
     ++summary.linear_solves;
     if (st == Status::kOk) st = solver.solve(ws.delta);
     if (st != Status::kOk) {
