@@ -32,6 +32,10 @@ using ddfsam::nonlinear::LmSummary;
 using ddfsam::sim::CircleScenario;
 using ddfsam::sim::CircleScenarioParams;
 
+// Float builds: the scenarios' coordinates reach ~40 m, where float's spacing is 3.8e-6 m (eps
+// 1.2e-7 x 32), so estimates can agree with a double reference to a few of those at best.
+constexpr bool kFloat = sizeof(Scalar) == 4;
+
 double wrap(double a) { return std::atan2(std::sin(a), std::cos(a)); }
 
 // A LocalMap on its own heap buffer of exactly requiredBytes (so ASan sees any overrun).
@@ -343,7 +347,9 @@ TEST_CASE("LocalMap: noise-free data from a perturbed start recovers the truth",
   const LmSummary s = map.optimize();
   REQUIRE(s.status == Status::kOk);
   CHECK(s.initial_cost == Approx(start_cost));
-  CHECK(s.final_cost < 1e-10);
+  // Float: the residuals themselves round at ~ulp(28 m) / sigma_odometry = 4e-5 (whitened), and
+  // there are ~1,000 of them, so the noise-free cost bottoms out near 1e-6 (3.2e-8 seen).
+  CHECK(s.final_cost < (kFloat ? 1e-6 : 1e-10));
   double worst_pose = 0, worst_landmark = 0;
   for (std::uint32_t i = 0; i < map.numPoses(); ++i) {
     const Pose2 p = map.pose(i).value();
@@ -355,8 +361,9 @@ TEST_CASE("LocalMap: noise-free data from a perturbed start recovers the truth",
     const auto& t = truthOf(sc, map.landmarkIdAt(k));
     worst_landmark = std::max({worst_landmark, std::abs(l.x - t.x), std::abs(l.y - t.y)});
   }
-  CHECK(worst_pose < 1e-6);
-  CHECK(worst_landmark < 1e-6);
+  // Float: 2e-5 is ~5 float spacings at 40 m (1.9e-6, one spacing, seen).
+  CHECK(worst_pose < (kFloat ? 2e-5 : 1e-6));
+  CHECK(worst_landmark < (kFloat ? 2e-5 : 1e-6));
   // Pose 0 is the origin, the truth's pose 0.
   const Pose2 p0 = map.pose(0).value();
   CHECK((std::abs(p0.x()) < 1e-6 && std::abs(p0.y()) < 1e-6 && std::abs(p0.theta()) < 1e-6));
@@ -369,7 +376,9 @@ TEST_CASE("LocalMap: the optimum of noisy data equals an independent dense Gauss
   // The cost the map reports is the reference's cost at the same estimate (dead reckoning here).
   {
     const Reference at_start(sc, map);
-    CHECK(map.cost() == Approx(at_start.cost()).epsilon(1e-9));
+    // Float: each whitened residual rounds by ~ulp(28 m) / sigma_odometry = 4e-5 on residuals of
+    // order 1 and more; summed over ~1,000 terms the cost keeps ~1e-6 relative (3.7e-7 seen).
+    CHECK(map.cost() == Approx(at_start.cost()).epsilon(kFloat ? 1e-5 : 1e-9));
   }
   LmParams params;
   params.relative_cost_tolerance = Scalar(1e-12);  // converge fully: this compares optima
@@ -379,11 +388,15 @@ TEST_CASE("LocalMap: the optimum of noisy data equals an independent dense Gauss
   CHECK(s.final_cost > 0);
 
   Reference ref(sc, map);
-  CHECK(map.cost() == Approx(ref.cost()).epsilon(1e-9));
+  CHECK(map.cost() == Approx(ref.cost()).epsilon(kFloat ? 1e-5 : 1e-9));
   // LM's optimum is a fixed point of the reference's Gauss-Newton, down to the noise floor of
   // its numerical Jacobians (~1e-8 over the whole step); a few more steps settle the reference.
+  // Float: the float optimum is the double one to within the rounding floor of the float gradient
+  // amplified by the problem's conditioning: a few float spacings at 40 m per coordinate (7.6e-6
+  // worst seen), 3.5e-5 over the whole step (~300 entries). Float allows 2e-4 for the step and 4e-5
+  // (~10 spacings at 40 m) per coordinate.
   const double first_step = ref.gaussNewtonStep();
-  CHECK(first_step < 1e-6);
+  CHECK(first_step < (kFloat ? 2e-4 : 1e-6));
   for (int it = 0; it < 2; ++it) ref.gaussNewtonStep();
   double worst_pose = 0, worst_landmark = 0;
   for (std::uint32_t i = 0; i < map.numPoses(); ++i) {
@@ -397,8 +410,8 @@ TEST_CASE("LocalMap: the optimum of noisy data equals an independent dense Gauss
     worst_landmark = std::max({worst_landmark, std::abs(l.x - r(0)), std::abs(l.y - r(1))});
   }
   INFO("worst pose difference " << worst_pose << ", worst landmark difference " << worst_landmark);
-  CHECK(worst_pose < 1e-6);
-  CHECK(worst_landmark < 1e-6);
+  CHECK(worst_pose < (kFloat ? 4e-5 : 1e-6));
+  CHECK(worst_landmark < (kFloat ? 4e-5 : 1e-6));
   CHECK(static_cast<double>(s.final_cost) == Approx(ref.cost()).epsilon(1e-6));
   // Sanity: the noisy optimum is near the truth, but not on it.
   double max_err = 0;
@@ -406,6 +419,25 @@ TEST_CASE("LocalMap: the optimum of noisy data equals an independent dense Gauss
     max_err = std::max(max_err, std::hypot(ref.poses[i](0) - sc.truth_poses[i].x, ref.poses[i](1) - sc.truth_poses[i].y));
   CHECK(max_err < 1.0);
   CHECK(max_err > 1e-4);
+}
+
+TEST_CASE("LocalMap: with a robust kernel the optimizer's cost is the map's cost and it decreases", "[local][local_map]") {
+  const CircleScenario sc = scenario(40, /*noise=*/true, 6);
+  const Config config = ddfsam::sim::configFor(sc);
+  for (const auto type : {ddfsam::factors::RobustType::kHuber, ddfsam::factors::RobustType::kCauchy}) {
+    auto h = loaded(sc, config);
+    ddfsam::factors::RobustKernel kernel;
+    REQUIRE(ddfsam::factors::RobustKernel::make(type, Scalar(1.5), &kernel) == Status::kOk);
+    h->map.setRobustKernel(kernel);
+    std::mt19937 rng(3);
+    perturb(h->map, rng, 0.3, 0.05, 0.5);
+    const double start = h->map.cost();
+    const LmSummary s = h->map.optimize();
+    REQUIRE(s.status == Status::kOk);
+    CHECK(s.initial_cost == start);
+    CHECK(s.final_cost < 0.5 * start);
+    CHECK(s.final_cost == h->map.cost());  // bit for bit: the same terms in the same order
+  }
 }
 
 TEST_CASE("LocalMap: accepted steps never increase the cost", "[local][local_map]") {
@@ -425,7 +457,9 @@ TEST_CASE("LocalMap: accepted steps never increase the cost", "[local][local_map
       CHECK((s.status == Status::kOk || s.status == Status::kNotConverged));
       CHECK(s.initial_cost == Approx(previous).epsilon(1e-12));
       CHECK(s.final_cost <= s.initial_cost);
-      CHECK(h->map.cost() == Approx(s.final_cost).epsilon(1e-12));
+      // Exactly: the optimizer takes a candidate's cost from its linearization, which sums the
+      // same terms in the same order as cost().
+      CHECK(h->map.cost() == s.final_cost);
       CHECK(h->map.cost() <= previous);
       if (h->map.cost() < previous) ++improved;
       previous = h->map.cost();
@@ -437,7 +471,9 @@ TEST_CASE("LocalMap: accepted steps never increase the cost", "[local][local_map
     perturb(twin->map, rng2, 0.3, 0.05, 0.5);
     const LmSummary full = twin->map.optimize();
     REQUIRE(full.status == Status::kOk);
-    CHECK(previous == Approx(full.final_cost).epsilon(1e-6));
+    // Both stop within relative_cost_tolerance (1e-6) of the optimum; in float the cost itself is
+    // only good to ~10 eps = 1e-6 relative (1.2e-6 apart seen), so float allows 1e-5.
+    CHECK(previous == Approx(full.final_cost).epsilon(kFloat ? 1e-5 : 1e-6));
   }
   SECTION("max_iterations = k: more iterations never end higher") {
     double previous = 0;

@@ -92,7 +92,13 @@ void drive(const CircleScenario& sc, LocalMap& map, int every, AfterPose after_p
       REQUIRE(map.addBearingRange(static_cast<PoseIndex>(k), m.landmark, Scalar(m.bearing), Scalar(m.range),
                                   Scalar(m.sigma_bearing), Scalar(m.sigma_range)) == Status::kOk);
     }
-    if ((k + 1) % every == 0 || k + 1 == n) REQUIRE(map.optimize().status == Status::kOk);
+    if ((k + 1) % every == 0 || k + 1 == n) {
+      const auto summary = map.optimize();
+      REQUIRE(summary.status == Status::kOk);
+      // The optimizer's cost (from the candidates' linearizations, marginal prior included) is
+      // exactly the map's own.
+      REQUIRE(summary.final_cost == map.cost());
+    }
     after_pose(k);
   }
 }

@@ -80,18 +80,19 @@ struct Rosenbrock {
     const double r1 = 10 * (y - x * x), r2 = 1 - x;
     return 0.5 * (r1 * r1 + r2 * r2);
   }
-  Status linearize(LinearSystem& s) {
+  Status linearize(LinearSystem& s) { return linearizeAt(s, x, y); }
+  static Status linearizeAt(LinearSystem& s, double px, double py) {
     s.clearFactors();
     FactorView f;
     const VarIndex xy[] = {0, 1};
     DDF_TRY(s.addFactor(Span<const VarIndex>(xy, 2), 1, &f));
-    f.at(0, 0) = Scalar(-20 * x);
+    f.at(0, 0) = Scalar(-20 * px);
     f.at(0, 1) = Scalar(10);
-    f.rhs(0) = Scalar(-10 * (y - x * x));
+    f.rhs(0) = Scalar(-10 * (py - px * px));
     const VarIndex xo[] = {0};
     DDF_TRY(s.addFactor(Span<const VarIndex>(xo, 1), 1, &f));
     f.at(0, 0) = Scalar(-1);
-    f.rhs(0) = Scalar(-(1 - x));
+    f.rhs(0) = Scalar(-(1 - px));
     return Status::kOk;
   }
   Scalar cost() const { return Scalar(costAt(x, y)); }
@@ -251,6 +252,63 @@ TEST_CASE("LM: Rosenbrock converges to its known minimum", "[nonlinear][lm]") {
     CHECK(s.iterations >= 2);  // from (-1.2, 1) the first Gauss-Newton step overshoots
     CHECK(s.rejected_steps >= 1);
     checkConsistent(rec, s, c0, params);
+  }
+}
+
+// Rosenbrock that also linearizes its candidates (the optional Problem method), counting calls;
+// the first `failing` candidate linearizations fail (after overwriting the system with garbage).
+struct LinearizingRosenbrock : Rosenbrock {
+  int linearizations = 0;
+  int candidate_linearizations = 0;
+  int failing = 0;
+  Status linearize(LinearSystem& s) {
+    ++linearizations;
+    return Rosenbrock::linearize(s);
+  }
+  Status linearizeCandidate(const Scalar* delta, LinearSystem& s, Scalar* cost) {
+    ++candidate_linearizations;
+    DDF_TRY(evaluateCandidate(delta, cost));
+    if (candidate_linearizations <= failing) {
+      DDF_TRY(linearizeAt(s, 1e3, -1e3));
+      return Status::kDegenerate;
+    }
+    return linearizeAt(s, cx, cy);
+  }
+};
+static_assert(ddfsam::nonlinear::LinearizesCandidates<LinearizingRosenbrock>::value, "detected");
+static_assert(!ddfsam::nonlinear::LinearizesCandidates<Rosenbrock>::value, "not detected");
+
+TEST_CASE("LM: linearizing candidates gives the very same iterates, rejected steps included", "[nonlinear][lm]") {
+  for (const int failing : {0, 2}) {
+    INFO(failing << " failing candidate linearizations");
+    Harness plain_h({1, 1}, 2, 3, 8);
+    Harness merged_h({1, 1}, 2, 3, 8);
+    struct FailingFirst : Rosenbrock {
+      int evaluations = 0;
+      int failing = 0;
+      Status evaluateCandidate(const Scalar* delta, Scalar* cost) {
+        DDF_TRY(Rosenbrock::evaluateCandidate(delta, cost));
+        return ++evaluations <= failing ? Status::kDegenerate : Status::kOk;
+      }
+    } plain;
+    plain.failing = failing;
+    LinearizingRosenbrock merged;
+    merged.failing = failing;
+    const LmSummary a = plain_h.run(plain);
+    const LmSummary b = merged_h.run(merged);
+    REQUIRE(a.status == Status::kOk);
+    CHECK(a.rejected_steps >= 1 + static_cast<std::uint32_t>(failing));  // the restore path runs
+    CHECK(b.status == a.status);
+    CHECK(b.iterations == a.iterations);
+    CHECK(b.linear_solves == a.linear_solves);
+    CHECK(b.rejected_steps == a.rejected_steps);
+    CHECK(b.final_cost == a.final_cost);
+    CHECK(b.final_lambda == a.final_lambda);
+    CHECK((merged.x == plain.x && merged.y == plain.y));
+    // One linearization to start and one per rejected step (back to the estimate); every accepted
+    // step's linearization came with its candidate.
+    CHECK(merged.linearizations == 1 + static_cast<int>(b.rejected_steps));
+    CHECK(merged.candidate_linearizations == static_cast<int>(b.linear_solves));
   }
 }
 

@@ -74,16 +74,14 @@ class LocalProblem {
   Status linearize(linear::LinearSystem& system) { return map_.linearize(system); }
   Scalar cost() const { return map_.costAt(map_.poses_, map_.landmarks_); }
   Status evaluateCandidate(const Scalar* delta, Scalar* cost) {
-    for (std::uint32_t i = 0; i < map_.num_poses_; ++i) {  // window positions
-      const Scalar* d = delta + map_.system_.offset(map_.pose_variable_[i]);
-      map_.candidate_poses_[i] = map_.poses_[i].retract(Vec3(d[0], d[1], d[2]));
-    }
-    for (std::uint32_t k = 0; k < map_.num_landmarks_; ++k) {
-      const Scalar* d = delta + map_.system_.offset(map_.landmark_variable_[k]);
-      map_.candidate_landmarks_[k] = Point2(map_.landmarks_[k].x + d[0], map_.landmarks_[k].y + d[1]);
-    }
+    setCandidate(delta);
     *cost = map_.costAt(map_.candidate_poses_, map_.candidate_landmarks_);
     return Status::kOk;
+  }
+  // The candidate's cost from its linearization, which an accepted step needs next anyway.
+  Status linearizeCandidate(const Scalar* delta, linear::LinearSystem& system, Scalar* cost) {
+    setCandidate(delta);
+    return map_.linearizeAt(system, map_.candidate_poses_, map_.candidate_landmarks_, cost);
   }
   void acceptCandidate() {
     Pose2* p = map_.poses_;
@@ -95,6 +93,16 @@ class LocalProblem {
   }
 
  private:
+  void setCandidate(const Scalar* delta) {
+    for (std::uint32_t i = 0; i < map_.num_poses_; ++i) {  // window positions
+      const Scalar* d = delta + map_.system_.offset(map_.pose_variable_[i]);
+      map_.candidate_poses_[i] = map_.poses_[i].retract(Vec3(d[0], d[1], d[2]));
+    }
+    for (std::uint32_t k = 0; k < map_.num_landmarks_; ++k) {
+      const Scalar* d = delta + map_.system_.offset(map_.landmark_variable_[k]);
+      map_.candidate_landmarks_[k] = Point2(map_.landmarks_[k].x + d[0], map_.landmarks_[k].y + d[1]);
+    }
+  }
   LocalMap& map_;
 };
 
@@ -311,18 +319,21 @@ Status LocalMap::marginalizeOldest() {
   return Status::kOk;
 }
 
-Status LocalMap::linearize(linear::LinearSystem& system) const {
+Status LocalMap::linearizeAt(linear::LinearSystem& system, const Pose2* poses, const Point2* landmarks,
+                             Scalar* cost) const {
   system.clearFactors();
+  // Summed in costAt's order (anchor, odometry, measurements, prior), so the two agree exactly.
+  if (cost != nullptr) *cost = 0;
   // The anchor holds the gauge until pose 0 is marginalized; then the prior does.
-  if (first_pose_ == 0) DDF_TRY(nonlinear::addPriorPose2(system, pose_variable_[0], anchor_, poses_[0]));
+  if (first_pose_ == 0) DDF_TRY(nonlinear::addPriorPose2(system, pose_variable_[0], anchor_, poses[0], cost));
   for (std::uint32_t w = 1; w < num_poses_; ++w)
     DDF_TRY(nonlinear::addBetweenPose2(system, pose_variable_[w - 1], pose_variable_[w], odometry_[w - 1],
-                                       poses_[w - 1], poses_[w]));
+                                       poses[w - 1], poses[w], cost));
   for (std::uint32_t m = 0; m < num_measurements_; ++m) {
     const Measurement& meas = measurements_[m];
     const std::uint32_t w = meas.pose - first_pose_;
     DDF_TRY(nonlinear::addBearingRange(system, pose_variable_[w], landmark_variable_[meas.landmark], meas.factor,
-                                       robust_, poses_[w], landmarks_[meas.landmark]));
+                                       robust_, poses[w], landmarks[meas.landmark], cost));
   }
   if (prior_.active()) {
     DDF_ASSERT(prior_.pose() == first_pose_);
@@ -330,7 +341,8 @@ Status LocalMap::linearize(linear::LinearSystem& system) const {
     for (std::uint32_t j = 0; j < prior_.numLandmarks(); ++j) prior_keys_[1 + j] = landmark_variable_[prior_.landmarkSlot(j)];
     linear::FactorView f;
     DDF_TRY(system.addFactor(Span<const linear::VarIndex>(prior_keys_, 1 + prior_.numLandmarks()), prior_.dim(), &f));
-    prior_.linearize(poses_[0], landmarks_, f);
+    prior_.linearize(poses[0], landmarks, f);
+    if (cost != nullptr) *cost += prior_.cost(poses[0], landmarks);
   }
   return Status::kOk;
 }

@@ -123,7 +123,10 @@ class LocalMap {
     factors::BearingRange factor;
   };
   Status layOut(Arena& arena, const Config& config);
-  Status linearize(linear::LinearSystem& system) const;
+  Status linearize(linear::LinearSystem& system) const { return linearizeAt(system, poses_, landmarks_, nullptr); }
+  /// Linearizes at the given estimate; with `cost`, also its cost, bitwise what costAt() gives.
+  Status linearizeAt(linear::LinearSystem& system, const geometry::Pose2* poses, const geometry::Point2* landmarks,
+                     Scalar* cost) const;
   Status marginalizeOldest();
   Scalar costAt(const geometry::Pose2* poses, const geometry::Point2* landmarks) const;
 

@@ -12,16 +12,21 @@
 
 namespace ddfsam::nonlinear {
 
+// Each add* function also adds the factor's cost to *cost when `cost` is given: the same value,
+// bit for bit, that the factor's cost evaluation alone gives, so an optimizer can take the cost
+// at a point from the linearization it needs there anyway.
+
 Status addPriorPose2(linear::LinearSystem& system, linear::VarIndex pose_var, const factors::PriorPose2& factor,
-                     const geometry::Pose2& pose);
+                     const geometry::Pose2& pose, Scalar* cost = nullptr);
 
 Status addBetweenPose2(linear::LinearSystem& system, linear::VarIndex from_var, linear::VarIndex to_var,
-                       const factors::BetweenPose2& factor, const geometry::Pose2& from, const geometry::Pose2& to);
+                       const factors::BetweenPose2& factor, const geometry::Pose2& from, const geometry::Pose2& to,
+                       Scalar* cost = nullptr);
 
 /// Rows scaled by sqrt(w) of the robust kernel at this residual (iteratively reweighted).
 Status addBearingRange(linear::LinearSystem& system, linear::VarIndex pose_var, linear::VarIndex landmark_var,
                        const factors::BearingRange& factor, const factors::RobustKernel& robust,
-                       const geometry::Pose2& pose, const geometry::Point2& landmark);
+                       const geometry::Pose2& pose, const geometry::Point2& landmark, Scalar* cost = nullptr);
 
 /// The factor's contribution to the cost (1/2 ||r||^2, or rho(||r||) with a robust kernel);
 /// NaN if the geometry is degenerate (the optimizer then rejects the step).

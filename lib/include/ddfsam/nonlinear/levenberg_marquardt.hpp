@@ -8,12 +8,20 @@
 //   Scalar cost() const;                              // at the estimate
 //   Status evaluateCandidate(const Scalar* delta, Scalar* cost);  // cost at estimate (+) delta
 //   void acceptCandidate();                           // estimate = estimate (+) delta (last one)
+// and optionally
+//   Status linearizeCandidate(const Scalar* delta, linear::LinearSystem& system, Scalar* cost);
+// which linearizes at estimate (+) delta into `system` and gives the cost there (exactly what
+// evaluateCandidate would). With it, an accepted step's candidate evaluation is the next
+// linearization: the residuals are evaluated once per step instead of twice. A rejected step then
+// costs a linearization at the estimate again (the system is restored exactly).
 // The variables, their dims and the sparsity must not change between linearize() calls of one
 // optimize() (the ordering is computed once).
 #pragma once
 
 #include <cmath>
 #include <cstdint>
+#include <type_traits>
+#include <utility>
 
 #include "ddfsam/core/arena.hpp"
 #include "ddfsam/core/status.hpp"
@@ -95,6 +103,14 @@ inline void lambdaAfterReject(Scalar* lambda, Scalar* nu) {
   *nu *= 2;
 }
 
+/// Whether Problem has linearizeCandidate (see the top of this file).
+template <typename Problem, typename = void>
+struct LinearizesCandidates : std::false_type {};
+template <typename Problem>
+struct LinearizesCandidates<Problem, std::void_t<decltype(std::declval<Problem&>().linearizeCandidate(
+                                         std::declval<const Scalar*>(), std::declval<linear::LinearSystem&>(),
+                                         std::declval<Scalar*>()))>> : std::true_type {};
+
 /// `system_is_linearized`: the caller has just linearized `problem` into `system` at its current
 /// estimate (e.g. to compute the ordering), so the first iteration reuses it.
 template <typename Problem>
@@ -158,7 +174,13 @@ LmSummary optimizeLm(Problem& problem, const LmParams& params, linear::LinearSys
     const Scalar model_cost = Scalar(0.5) * system.residualSquaredNorm(ws.delta);
     const Scalar predicted = model_cost_at_zero - model_cost;
     Scalar candidate_cost = 0;
-    st = problem.evaluateCandidate(ws.delta, &candidate_cost);
+    bool system_holds_candidate = false;
+    if constexpr (LinearizesCandidates<Problem>::value) {
+      st = problem.linearizeCandidate(ws.delta, system, &candidate_cost);
+      system_holds_candidate = true;  // even a failed linearization may have overwritten it
+    } else {
+      st = problem.evaluateCandidate(ws.delta, &candidate_cost);
+    }
     const bool valid = st == Status::kOk && candidate_cost == candidate_cost;
     const Scalar actual = cost - candidate_cost;
     const Scalar rho = (valid && predicted > 0) ? actual / predicted : Scalar(-1);
@@ -172,6 +194,7 @@ LmSummary optimizeLm(Problem& problem, const LmParams& params, linear::LinearSys
       cost = candidate_cost;
       lambdaAfterAccept(rho, &lambda, &nu);
       relinearize = true;
+      system_is_linearized = system_holds_candidate;
       if (previous - cost <= params.relative_cost_tolerance * previous) {
         summary.termination = LmTermination::kCostTolerance;
         break;
@@ -192,6 +215,16 @@ LmSummary optimizeLm(Problem& problem, const LmParams& params, linear::LinearSys
         summary.termination = LmTermination::kLambdaLimit;
         summary.status = Status::kDiverged;
         break;
+      }
+      if (system_holds_candidate) {
+        // Back to the estimate's linearization: the same point, so the column squares and the
+        // model's cost at zero computed from it still hold.
+        st = problem.linearize(system);
+        if (st != Status::kOk) {
+          summary.status = st;
+          summary.termination = LmTermination::kLinearSolveFailed;
+          break;
+        }
       }
     }
   }
