@@ -7,6 +7,8 @@
 #include <cstdint>
 #include <numeric>
 #include <random>
+#include <set>
+#include <tuple>
 #include <vector>
 
 #include <Eigen/Dense>
@@ -877,6 +879,67 @@ TEST_CASE("MinimumDegree: a permutation with the flagged group last for random f
     REQUIRE(solver.initDenseBound(p) == Status::kOk);
     REQUIRE(solver.qr.factorize(sys.system, o.ordering) == Status::kOk);
     for (VarIndex v = 0; v < 10; ++v) CHECK(solver.qr.conditional(v).num_keys <= 3);
+  }
+}
+
+namespace {
+
+// Minimum degree written the plainest way: explicit neighbour sets, every degree recounted after
+// every elimination, the least (first group first, then dimension-weighted degree, then index).
+std::vector<VarIndex> referenceMinimumDegree(const ProblemSpec& p, const std::vector<std::uint8_t>& last) {
+  const std::size_t n = p.dims.size();
+  std::vector<std::set<VarIndex>> adj(n);
+  for (const FactorSpec& f : p.factors)
+    for (VarIndex a : f.keys)
+      for (VarIndex b : f.keys)
+        if (a != b) adj[a].insert(b);
+  std::vector<bool> done(n, false);
+  std::vector<VarIndex> order;
+  for (std::size_t step = 0; step < n; ++step) {
+    std::size_t best = n;
+    std::tuple<bool, std::uint32_t> best_key{};
+    for (std::size_t v = 0; v < n; ++v) {
+      if (done[v]) continue;
+      std::uint32_t degree = 0;
+      for (VarIndex u : adj[v]) degree += p.dims[u];
+      const std::tuple<bool, std::uint32_t> key{!last.empty() && last[v] != 0, degree};
+      if (best == n || key < best_key) {
+        best = v;
+        best_key = key;
+      }
+    }
+    done[best] = true;
+    order.push_back(static_cast<VarIndex>(best));
+    for (VarIndex u : adj[best]) {
+      for (VarIndex w : adj[best])
+        if (w != u) adj[u].insert(w);
+      adj[u].erase(static_cast<VarIndex>(best));
+    }
+    adj[best].clear();
+  }
+  return order;
+}
+
+}  // namespace
+
+TEST_CASE("MinimumDegree equals a plain recount-everything minimum degree", "[linear][ordering]") {
+  std::mt19937 rng(606);
+  for (int trial = 0; trial < 40; ++trial) {
+    const std::uint32_t nv = 1 + static_cast<std::uint32_t>(rng() % 150);  // past 64 and 128: several words
+    const ProblemSpec p = trial % 2 ? randomProblem(rng, nv, nv) : slamProblem(rng, 1 + nv / 3, 1 + nv / 4);
+    const std::uint32_t vars = static_cast<std::uint32_t>(p.dims.size());
+    System sys;
+    REQUIRE(sys.build(p) == Status::kOk);
+    std::vector<std::uint8_t> flags;
+    if (trial % 3 == 0)
+      for (std::uint32_t v = 0; v < vars; ++v) flags.push_back(static_cast<std::uint8_t>(rng() % 4 == 0));
+    Orderer o(vars);
+    REQUIRE(o.md.compute(sys.system, Span<const std::uint8_t>(flags.data(), flags.size()), &o.ordering) == Status::kOk);
+    const std::vector<VarIndex> ref = referenceMinimumDegree(p, flags);
+    std::vector<VarIndex> got;
+    for (std::uint32_t i = 0; i < vars; ++i) got.push_back(o.ordering.at(i));
+    INFO("trial " << trial << ", " << vars << " variables");
+    CHECK(got == ref);
   }
 }
 

@@ -47,8 +47,7 @@ std::size_t MinimumDegree::requiredBytes(std::uint32_t max_variables) {
 Status MinimumDegree::init(Arena& arena, std::uint32_t max_variables) {
   const std::uint32_t words = (max_variables + 63) / 64;
   adjacency_ = arena.allocate<std::uint64_t>(static_cast<std::size_t>(words) * max_variables);
-  degree_ = arena.allocate<std::uint32_t>(max_variables);
-  eliminated_ = arena.allocate<std::uint8_t>(max_variables);
+  key_ = arena.allocate<std::uint32_t>(max_variables);
   capacity_ = 0;
   if (arena.counting()) return Status::kOk;
   if (arena.failed()) return Status::kOutOfMemory;
@@ -60,6 +59,11 @@ Status MinimumDegree::init(Arena& arena, std::uint32_t max_variables) {
 namespace {
 
 int lowestBit(std::uint64_t word) { return __builtin_ctzll(word); }
+
+// A variable's key orders the candidates: its degree, with the last group above every other
+// variable and eliminated ones above all.
+constexpr std::uint32_t kLastGroupBit = 0x80000000u;
+constexpr std::uint32_t kEliminated = 0xFFFFFFFFu;
 
 }  // namespace
 
@@ -75,7 +79,6 @@ Status MinimumDegree::compute(const LinearSystem& system, Span<const std::uint8_
   for (std::uint32_t v = 0; v < n; ++v) {
     std::uint64_t* r = row(v);
     for (std::uint32_t w = 0; w < words; ++w) r[w] = 0;
-    eliminated_[v] = 0;
   }
   for (std::uint32_t f = 0; f < system.numFactors(); ++f) {
     const FactorView view = system.factor(f);
@@ -84,48 +87,46 @@ Status MinimumDegree::compute(const LinearSystem& system, Span<const std::uint8_
         if (a != b) row(view.keys[a])[view.keys[b] / 64] |= std::uint64_t(1) << (view.keys[b] % 64);
   }
   // Degree = total dimension of the neighbours: the width of the frontal block this variable
-  // would create, which is what the QR's cost grows with.
-  auto weightedDegree = [&](std::uint32_t v) {
+  // would create, which is what the QR's cost grows with. (Below 2^31: at most 255 per variable.)
+  auto dimensionOf = [&](const std::uint64_t* r) {
     std::uint32_t total = 0;
-    const std::uint64_t* r = row(v);
     for (std::uint32_t w = 0; w < words; ++w)
       for (std::uint64_t bits = r[w]; bits != 0; bits &= bits - 1)
         total += system.dim(w * 64 + static_cast<std::uint32_t>(lowestBit(bits)));
     return total;
   };
-  for (std::uint32_t v = 0; v < n; ++v) degree_[v] = weightedDegree(v);
+  for (std::uint32_t v = 0; v < n; ++v)
+    key_[v] = dimensionOf(row(v)) | (!last_group.empty() && last_group[v] != 0 ? kLastGroupBit : 0);
 
   for (std::uint32_t step = 0; step < n; ++step) {
-    // Pick the uneliminated variable of least degree, from the first group while it lasts.
-    std::uint32_t best = n;
-    bool best_last = true;
-    for (std::uint32_t v = 0; v < n; ++v) {
-      if (eliminated_[v]) continue;
-      const bool is_last = !last_group.empty() && last_group[v] != 0;
-      if (best == n || (best_last && !is_last) || (is_last == best_last && degree_[v] < degree_[best])) {
-        best = v;
-        best_last = is_last;
-      }
-    }
+    // The least key: least degree, from the first group while it lasts; ties to the lowest index.
+    std::uint32_t best = 0;
+    for (std::uint32_t v = 1; v < n; ++v)
+      if (key_[v] < key_[best]) best = v;
     out->order_[step] = best;
     out->position_[best] = step;
-    eliminated_[best] = 1;
-    // Eliminating `best` joins its neighbours into a clique and removes it from the graph.
-    std::uint64_t* rb = row(best);
-    const std::uint64_t best_bit = std::uint64_t(1) << (best % 64);
+    key_[best] = kEliminated;
+    // Eliminating `best` joins its neighbours into a clique and removes it from the graph. Each
+    // neighbour's degree changes by what it gains (best's other neighbours it did not have) and
+    // loses (best itself): exact integer updates, the same as recounting.
+    const std::uint64_t* rb = row(best);
+    const std::uint32_t best_dim = system.dim(best);
     for (std::uint32_t w = 0; w < words; ++w) {
       for (std::uint64_t bits = rb[w]; bits != 0; bits &= bits - 1) {
         const std::uint32_t u = w * 64 + static_cast<std::uint32_t>(lowestBit(bits));
         std::uint64_t* ru = row(u);
-        for (std::uint32_t x = 0; x < words; ++x) ru[x] |= rb[x];
+        ru[u / 64] |= std::uint64_t(1) << (u % 64);  // so that u does not count itself as gained
+        std::uint32_t gained = 0;
+        for (std::uint32_t x = 0; x < words; ++x) {
+          for (std::uint64_t add = rb[x] & ~ru[x]; add != 0; add &= add - 1)
+            gained += system.dim(x * 64 + static_cast<std::uint32_t>(lowestBit(add)));
+          ru[x] |= rb[x];
+        }
         ru[u / 64] &= ~(std::uint64_t(1) << (u % 64));
-        ru[best / 64] &= ~best_bit;
+        ru[best / 64] &= ~(std::uint64_t(1) << (best % 64));
+        key_[u] = key_[u] + gained - best_dim;
       }
     }
-    for (std::uint32_t w = 0; w < words; ++w)
-      for (std::uint64_t bits = rb[w]; bits != 0; bits &= bits - 1)
-        degree_[w * 64 + static_cast<std::uint32_t>(lowestBit(bits))] =
-            weightedDegree(w * 64 + static_cast<std::uint32_t>(lowestBit(bits)));
   }
   out->size_ = n;
   return Status::kOk;

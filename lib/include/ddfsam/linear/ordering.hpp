@@ -51,8 +51,7 @@ class MinimumDegree {
 
  private:
   std::uint64_t* adjacency_ = nullptr;  // row v: neighbours of v
-  std::uint32_t* degree_ = nullptr;
-  std::uint8_t* eliminated_ = nullptr;
+  std::uint32_t* key_ = nullptr;        // see compute()
   std::uint32_t capacity_ = 0;
   std::uint32_t words_ = 0;
 };
