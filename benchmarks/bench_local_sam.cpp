@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "ddfsam/condensed/condensed_graph.hpp"
+#include "ddfsam/linear/householder.hpp"
 #include "ddfsam/local/local_map.hpp"
 #include "ddfsam/wire/blob.hpp"
 #include "ddfsam_sim/circle_scenario.hpp"
@@ -117,8 +118,9 @@ int main(int argc, char** argv) {
   std::vector<double> sorted = times;
   std::sort(sorted.begin(), sorted.end());
   const double median = sorted[sorted.size() / 2];
-  std::printf("local SAM: %d poses, %u landmarks, %u measurements, Scalar=%s\n", poses, landmarks, measurements,
-              sizeof(ddfsam::Scalar) == 8 ? "double" : "float");
+  std::printf("local SAM: %d poses, %u landmarks, %u measurements, Scalar=%s, Householder kernel %s\n", poses,
+              landmarks, measurements, sizeof(ddfsam::Scalar) == 8 ? "double" : "float",
+              ddfsam::linear::householderKernelName());
   std::printf("  optimize median %.3f ms (min %.3f, max %.3f, %d repeats)\n", median, sorted.front(), sorted.back(),
               repeats);
   std::printf("  iterations %u accepted / %u linear solves, cost %.9g -> %.9g\n", summary.iterations,
@@ -136,10 +138,11 @@ int main(int argc, char** argv) {
     FILE* f = std::fopen(json_path, "w");
     if (f == nullptr) return 1;
     std::fprintf(f,
-                 "{\"benchmark\": \"local_sam\", \"poses\": %d, \"landmarks\": %u, \"measurements\": %u, "
+                 "{\"benchmark\": \"local_sam\", \"kernel\": \"%s\", \"poses\": %d, \"landmarks\": %u, \"measurements\": %u, "
                  "\"median_ms\": %.4f, \"min_ms\": %.4f, \"repeats\": %d, \"iterations\": %u, \"linear_solves\": %u, "
                  "\"final_cost\": %.12g, \"buffer_bytes\": %zu, \"solver_high_water_bytes\": %zu, \"condense_median_ms\": %.4f",
-                 poses, landmarks, measurements, median, sorted.front(), repeats, summary.iterations,
+                 ddfsam::linear::householderKernelName(), poses, landmarks, measurements, median, sorted.front(), repeats,
+                 summary.iterations,
                  summary.linear_solves, double(summary.final_cost), buffer_bytes, high_water, condense_median);
     for (const BlobSize& b : blob_sizes)
       std::fprintf(f, ", \"blob_%s_bytes\": %zu", b.precision, b.ok ? b.bytes : std::size_t(0));
