@@ -53,6 +53,15 @@ struct OwnedNeighborhood {
   }
 };
 
+/// F^-1 (x) p = R(theta)^T (p - t), Pose2::transformTo's formula, in double whatever Scalar is:
+/// the dense references below must not round to Scalar (in a float build a Pose2 would swallow
+/// their central differences' steps of 1e-6 and leave the reference short of its optimum).
+inline Eigen::Vector2d transformToDouble(double x, double y, double theta, double px, double py) {
+  const double c = std::cos(theta), s = std::sin(theta);
+  const double dx = px - x, dy = py - y;
+  return Eigen::Vector2d(c * dx + s * dy, -s * dx + c * dy);
+}
+
 /// Minimizes 1/2 ||residual(x)||^2 by Gauss-Newton with central-difference Jacobians and a
 /// dense column-pivoting QR; returns the iterate once the step is below `tolerance`.
 inline DenseVector denseGaussNewton(const std::function<DenseVector(const DenseVector&)>& residual, DenseVector x,

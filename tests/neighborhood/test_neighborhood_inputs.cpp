@@ -16,6 +16,14 @@ using ddfsam::test::DenseVector;
 
 namespace {
 
+// Float builds: estimates agree with the truth to float's rounding at the coordinates' scale, not
+// to double's. Each float tolerance below is ~8 eps (eps = 1.2e-7) times the test's largest
+// coordinate: 113 m (frames within +-50, landmarks within +-30, on both axes; 1.5e-5 seen) or
+// 50 m (landmarks within +-30, frames within 7 m of the origin; 3.8e-6 seen).
+constexpr bool kFloat = sizeof(Scalar) == 4;
+constexpr Scalar kTol113m = kFloat ? Scalar(1e-4) : Scalar(1e-9);
+constexpr Scalar kTol50m = kFloat ? Scalar(5e-5) : Scalar(1e-9);
+
 // A noise-free graph: robot `robot` with frame `frame` sees landmarks `ids` of `field` exactly,
 // d = 0 (its linearization point is its mean).
 std::unique_ptr<test::OwnedGraph> exactGraph(std::uint16_t robot, const Pose2& frame, const std::vector<LandmarkId>& ids,
@@ -63,12 +71,19 @@ TEST_CASE("Frame initialization recovers random SE(2) frames exactly from noise-
     REQUIRE(owned.map.addGraph(g2->graph) == Status::kOk);
     REQUIRE(owned.map.addGraph(g0->graph) == Status::kOk);
     REQUIRE(owned.map.addGraph(g1->graph) == Status::kOk);
-    REQUIRE(owned.map.solve() == Status::kOk);
     // Consistent, noise-free data: the aligned start is already the optimum, no step is taken.
+    // In float "the optimum" is only known to rounding: the aligned copies are off by a few float
+    // spacings at 113 m (7.6e-6), whitened by R (entries up to 10) into residuals of ~1e-4 over
+    // ~40 rows, a cost of up to ~1e-6 (6e-9 seen), which the default absolute tolerance (1e-14)
+    // would take for something to optimize. So a float build declares that floor the tolerance,
+    // and the check is the same: the start is below it and no step is taken.
+    neighborhood::NeighborhoodParams params;
+    if (kFloat) params.lm.absolute_cost_tolerance = Scalar(1e-6);
+    REQUIRE(owned.map.solve(params) == Status::kOk);
     CHECK(owned.map.summary().iterations == 0);
-    CHECK(owned.map.summary().initial_cost < 1e-16);
-    CHECK(owned.map.frameOf(1).value().equals(f1, 1e-9));
-    CHECK(owned.map.frameOf(2).value().equals(f2, 1e-9));
+    CHECK(owned.map.summary().initial_cost < (kFloat ? 1e-6 : 1e-16));
+    CHECK(owned.map.frameOf(1).value().equals(f1, kTol113m));
+    CHECK(owned.map.frameOf(2).value().equals(f2, kTol113m));
     CHECK(owned.map.frameOf(0).value().equals(Pose2(), 0));
     CHECK(owned.map.frame(0).state == FrameState::kAligned);  // graph 0 is robot 2
     CHECK(owned.map.frame(0).shared_landmarks == 2);
@@ -76,8 +91,8 @@ TEST_CASE("Frame initialization recovers random SE(2) frames exactly from noise-
     CHECK(owned.map.frame(2).shared_landmarks == 3);
     REQUIRE(owned.map.numLandmarks() == 15);
     for (std::uint32_t k = 0; k < 15; ++k) {
-      CHECK(std::fabs(owned.map.landmarkAt(k).x - field[owned.map.landmarkId(k)].x) < 1e-9);
-      CHECK(std::fabs(owned.map.landmarkAt(k).y - field[owned.map.landmarkId(k)].y) < 1e-9);
+      CHECK(std::fabs(owned.map.landmarkAt(k).x - field[owned.map.landmarkId(k)].x) < kTol113m);
+      CHECK(std::fabs(owned.map.landmarkAt(k).y - field[owned.map.landmarkId(k)].y) < kTol113m);
     }
   }
 }
@@ -95,7 +110,7 @@ TEST_CASE("A frame guess replaces the alignment and the solve still reaches the 
   REQUIRE(owned.map.solve() == Status::kOk);
   CHECK(owned.map.frame(1).state == FrameState::kGuessed);
   CHECK(owned.map.summary().iterations > 0);
-  CHECK(owned.map.frameOf(1).value().equals(f1, 1e-7));
+  CHECK(owned.map.frameOf(1).value().equals(f1, kFloat ? kTol50m : Scalar(1e-7)));
   CHECK(owned.map.summary().max_constraint_violation <= 1e-9);
 
   CHECK(owned.map.setFrameGuess(0, Pose2()) == Status::kInvalidArgument);  // the gauge
@@ -167,14 +182,14 @@ TEST_CASE("Bad graphs and a missing own graph give their status and change nothi
   auto third = exactGraph(2, Pose2(), {0, 1, 2}, field, rng, 6);
   CHECK(owned.map.addGraph(third->graph) == Status::kCapacityExceeded);
   REQUIRE(owned.map.solve() == Status::kOk);
-  CHECK(owned.map.frameOf(1).value().equals(Pose2(1, 1, 1), 1e-9));
+  CHECK(owned.map.frameOf(1).value().equals(Pose2(1, 1, 1), kTol50m));
 
   // replaceGraph updates a robot in place.
   auto moved = exactGraph(1, Pose2(-2, 0, -1), {1, 2, 3}, field, rng, 6);
   REQUIRE(owned.map.replaceGraph(moved->graph) == Status::kOk);
   CHECK(owned.map.numGraphs() == 2);
   REQUIRE(owned.map.solve() == Status::kOk);
-  CHECK(owned.map.frameOf(1).value().equals(Pose2(-2, 0, -1), 1e-9));
+  CHECK(owned.map.frameOf(1).value().equals(Pose2(-2, 0, -1), kTol50m));
 
   neighborhood::NeighborhoodParams params;
   params.min_shared_landmarks = 1;
@@ -232,11 +247,12 @@ TEST_CASE("Graphs with more private landmarks than one block holds still reach t
   CHECK(owned.map.summary().iterations > 0);
   CHECK(owned.map.summary().max_constraint_violation <= 1e-9);
   INFO("frame error " << (owned.map.frameOf(1).value().vector() - f1.vector()).transpose());
-  CHECK(owned.map.frameOf(1).value().equals(f1, 1e-8));
+  const Scalar tolerance = kFloat ? kTol50m : Scalar(1e-8);
+  CHECK(owned.map.frameOf(1).value().equals(f1, tolerance));
   REQUIRE(owned.map.numLandmarks() == 290);
   for (std::uint32_t k = 0; k < owned.map.numLandmarks(); ++k) {
-    CHECK(std::fabs(owned.map.landmarkAt(k).x - field[owned.map.landmarkId(k)].x) < 1e-8);
-    CHECK(std::fabs(owned.map.landmarkAt(k).y - field[owned.map.landmarkId(k)].y) < 1e-8);
+    CHECK(std::fabs(owned.map.landmarkAt(k).x - field[owned.map.landmarkId(k)].x) < tolerance);
+    CHECK(std::fabs(owned.map.landmarkAt(k).y - field[owned.map.landmarkId(k)].y) < tolerance);
   }
   Mat2 cov;
   CHECK(owned.map.landmarkCovariance(3, &cov) == Status::kOk);

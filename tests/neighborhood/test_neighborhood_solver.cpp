@@ -70,14 +70,16 @@ DenseVector substitutedResidual(const RandomTeam& team, const Substituted& layou
   std::vector<double> out;
   for (int r = 0; r < num_robots; ++r) {
     const condensed::CondensedGraph& g = team.graphs[r]->graph;
-    const Pose2 frame = r == 0 ? Pose2()
-                               : Pose2(x(layout.frameOffset(r)), x(layout.frameOffset(r) + 1), x(layout.frameOffset(r) + 2));
+    // In double whatever Scalar is (test::transformToDouble): this is the independent reference.
+    const double fx = r == 0 ? 0.0 : x(layout.frameOffset(r));
+    const double fy = r == 0 ? 0.0 : x(layout.frameOffset(r) + 1);
+    const double ftheta = r == 0 ? 0.0 : x(layout.frameOffset(r) + 2);
     DenseVector offset(g.dim());
     for (std::uint32_t k = 0; k < g.numLandmarks(); ++k) {
       const int o = layout.landmarkOffset(num_robots, g.ids()[k]);
-      const Point2 copy = frame.transformTo(Point2(x(o), x(o + 1)));
-      offset(2 * k) = copy.x - g.linearizationPoint()[2 * k];
-      offset(2 * k + 1) = copy.y - g.linearizationPoint()[2 * k + 1];
+      const Eigen::Vector2d copy = test::transformToDouble(fx, fy, ftheta, x(o), x(o + 1));
+      offset(2 * k) = copy(0) - g.linearizationPoint()[2 * k];
+      offset(2 * k + 1) = copy(1) - g.linearizationPoint()[2 * k + 1];
     }
     for (std::uint32_t i = 0; i < g.dim(); ++i) {
       double s = -g.d()[i];
@@ -87,6 +89,12 @@ DenseVector substitutedResidual(const RandomTeam& team, const Substituted& layou
   }
   return Eigen::Map<DenseVector>(out.data(), static_cast<Eigen::Index>(out.size()));
 }
+
+// Float builds: the map solves in float, the references here in double. Landmarks (+-20 m) and
+// frames (+-10 m) of the random teams agree to ~8 eps x 28 m = 3e-5 (6.4e-6 seen); the map's cost
+// sums float residuals whose offsets round at ulp(28 m) = 1.9e-6, times R (up to 20): 4e-5 on
+// residuals of order 1, so the cost keeps ~1e-4 relative at worst (3e-6 seen).
+constexpr bool kFloat = sizeof(Scalar) == 4;
 
 neighborhood::NeighborhoodConfig configFor(const RandomTeam& team, std::uint32_t per_robot) {
   neighborhood::NeighborhoodConfig config;
@@ -123,7 +131,7 @@ TEST_CASE("Constrained neighbourhood solve equals the substituted formulation on
     layout.ids.erase(std::unique(layout.ids.begin(), layout.ids.end()), layout.ids.end());
     // The dense solve starts from the truth, independently of the map's own initialization.
     DenseVector x(3 * (num_robots - 1) + 2 * static_cast<int>(layout.ids.size()));
-    for (int r = 1; r < num_robots; ++r) x.segment<3>(layout.frameOffset(r)) = team.frames[r].vector();
+    for (int r = 1; r < num_robots; ++r) x.segment<3>(layout.frameOffset(r)) = team.frames[r].vector().cast<double>();
     for (LandmarkId id : layout.ids) {
       const int o = layout.landmarkOffset(num_robots, id);
       x(o) = team.landmarks[(id - 1) / 2].x;
@@ -136,17 +144,17 @@ TEST_CASE("Constrained neighbourhood solve equals the substituted formulation on
       const LandmarkId id = owned.map.landmarkId(k);
       REQUIRE(id == layout.ids[k]);
       const int o = layout.landmarkOffset(num_robots, id);
-      CHECK(std::fabs(owned.map.landmarkAt(k).x - x(o)) < 1e-8);
-      CHECK(std::fabs(owned.map.landmarkAt(k).y - x(o + 1)) < 1e-8);
+      CHECK(std::fabs(owned.map.landmarkAt(k).x - x(o)) < (kFloat ? 3e-5 : 1e-8));
+      CHECK(std::fabs(owned.map.landmarkAt(k).y - x(o + 1)) < (kFloat ? 3e-5 : 1e-8));
     }
     for (int r = 1; r < num_robots; ++r) {
       const Result<Pose2> frame = owned.map.frameOf(team.robots[r]);
       REQUIRE(frame.ok());
       const Pose2 dense(x(layout.frameOffset(r)), x(layout.frameOffset(r) + 1), x(layout.frameOffset(r) + 2));
-      CHECK(frame.value().equals(dense, 1e-8));
+      CHECK(frame.value().equals(dense, kFloat ? Scalar(3e-5) : Scalar(1e-8)));
     }
-    const Scalar dense_cost = 0.5 * substitutedResidual(team, layout, x).squaredNorm();
-    CHECK(std::fabs(summary.final_cost - dense_cost) <= 1e-9 * std::max(1.0, dense_cost));
+    const double dense_cost = 0.5 * substitutedResidual(team, layout, x).squaredNorm();
+    CHECK(std::fabs(summary.final_cost - dense_cost) <= (kFloat ? 1e-4 : 1e-9) * std::max(1.0, dense_cost));
   }
 }
 
@@ -163,7 +171,7 @@ TEST_CASE("Landmark marginal covariance equals the dense inverse of the substitu
   Substituted layout;
   for (std::uint32_t k = 0; k < owned.map.numLandmarks(); ++k) layout.ids.push_back(owned.map.landmarkId(k));
   DenseVector x(3 * (num_robots - 1) + 2 * static_cast<int>(layout.ids.size()));
-  for (int r = 1; r < num_robots; ++r) x.segment<3>(layout.frameOffset(r)) = owned.map.frameOf(team.robots[r]).value().vector();
+  for (int r = 1; r < num_robots; ++r) x.segment<3>(layout.frameOffset(r)) = owned.map.frameOf(team.robots[r]).value().vector().cast<double>();
   for (std::uint32_t k = 0; k < owned.map.numLandmarks(); ++k) {
     x(layout.landmarkOffset(num_robots, layout.ids[k])) = owned.map.landmarkAt(k).x;
     x(layout.landmarkOffset(num_robots, layout.ids[k]) + 1) = owned.map.landmarkAt(k).y;
@@ -304,38 +312,48 @@ TEST_CASE("With exact condensed graphs of a linear problem the neighbourhood sol
     std::vector<double> out;
     for (int r = 0; r < num_robots; ++r) {
       const RobotData& robot = robots[r];
+      // In double whatever Scalar is (test::transformToDouble): this is the independent reference.
       auto pose = [&](int k) {
-        return k == 0 ? Point2() : Point2(x(r * poses_per_robot + 2 * (k - 1)), x(r * poses_per_robot + 2 * (k - 1) + 1));
+        return k == 0 ? Eigen::Vector2d(0, 0)
+                      : Eigen::Vector2d(x(r * poses_per_robot + 2 * (k - 1)), x(r * poses_per_robot + 2 * (k - 1) + 1));
       };
-      const Pose2 frame = r == 0 ? Pose2() : Pose2(x(frames_at + 3 * (r - 1)), x(frames_at + 3 * (r - 1) + 1), x(frames_at + 3 * (r - 1) + 2));
+      const double fx = r == 0 ? 0.0 : x(frames_at + 3 * (r - 1));
+      const double fy = r == 0 ? 0.0 : x(frames_at + 3 * (r - 1) + 1);
+      const double ftheta = r == 0 ? 0.0 : x(frames_at + 3 * (r - 1) + 2);
       for (int k = 0; k + 1 < num_poses; ++k) {
-        out.push_back((pose(k + 1).x - pose(k).x - robot.odometry[k].x) / sigma_odometry);
-        out.push_back((pose(k + 1).y - pose(k).y - robot.odometry[k].y) / sigma_odometry);
+        out.push_back((pose(k + 1)(0) - pose(k)(0) - robot.odometry[k].x) / sigma_odometry);
+        out.push_back((pose(k + 1)(1) - pose(k)(1) - robot.odometry[k].y) / sigma_odometry);
       }
       for (const Obs& o : robot.observations) {
-        const Point2 local = frame.transformTo(Point2(x(landmark_at(o.landmark)), x(landmark_at(o.landmark) + 1)));
-        out.push_back((local.x - pose(o.pose).x - o.z.x) / sigma_obs);
-        out.push_back((local.y - pose(o.pose).y - o.z.y) / sigma_obs);
+        const Eigen::Vector2d local =
+            test::transformToDouble(fx, fy, ftheta, x(landmark_at(o.landmark)), x(landmark_at(o.landmark) + 1));
+        out.push_back((local(0) - pose(o.pose)(0) - o.z.x) / sigma_obs);
+        out.push_back((local(1) - pose(o.pose)(1) - o.z.y) / sigma_obs);
       }
     }
     return DenseVector(Eigen::Map<DenseVector>(out.data(), static_cast<Eigen::Index>(out.size())));
   };
   DenseVector x = DenseVector::Zero(landmarks_at + 2 * static_cast<int>(all_landmarks.size()));
-  for (int r = 1; r < num_robots; ++r) x.segment<3>(frames_at + 3 * (r - 1)) = robots[r].frame.vector();
+  for (int r = 1; r < num_robots; ++r) x.segment<3>(frames_at + 3 * (r - 1)) = robots[r].frame.vector().cast<double>();
   for (int j : all_landmarks) {
     x(landmark_at(j)) = truth[j].x;
     x(landmark_at(j) + 1) = truth[j].y;
   }
   x = test::denseGaussNewton(naive, x);
 
+  // Float: coordinates within ~21 m (landmarks +-15, frames +-5), but here the float rounding is
+  // amplified more than in the random teams (the dense Schur-complement R of each robot, weights
+  // up to 1/sigma_odometry = 10): 4.3e-5 seen on landmarks and 3.1e-5 on frames, so float allows
+  // 2e-4 (~80 eps x 21 m).
+  const double tolerance = kFloat ? 2e-4 : 1e-8;
   REQUIRE(owned.map.numLandmarks() == all_landmarks.size());
   for (std::uint32_t k = 0; k < owned.map.numLandmarks(); ++k) {
     const int j = owned.map.landmarkId(k);
-    CHECK(std::fabs(owned.map.landmarkAt(k).x - x(landmark_at(j))) < 1e-8);
-    CHECK(std::fabs(owned.map.landmarkAt(k).y - x(landmark_at(j) + 1)) < 1e-8);
+    CHECK(std::fabs(owned.map.landmarkAt(k).x - x(landmark_at(j))) < tolerance);
+    CHECK(std::fabs(owned.map.landmarkAt(k).y - x(landmark_at(j) + 1)) < tolerance);
   }
   for (int r = 1; r < num_robots; ++r) {
     const Pose2 dense(x(frames_at + 3 * (r - 1)), x(frames_at + 3 * (r - 1) + 1), x(frames_at + 3 * (r - 1) + 2));
-    CHECK(owned.map.frameOf(robot_ids[r]).value().equals(dense, 1e-8));
+    CHECK(owned.map.frameOf(robot_ids[r]).value().equals(dense, Scalar(tolerance)));
   }
 }
