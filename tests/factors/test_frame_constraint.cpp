@@ -32,8 +32,11 @@ TEST_CASE("Frame constraint value and Jacobians match homogeneous matrices and f
     h << std::cos(frame.theta()), -std::sin(frame.theta()), frame.x(), std::sin(frame.theta()), std::cos(frame.theta()),
         frame.y(), 0, 0, 1;
     const Eigen::Matrix<Scalar, 3, 1> seen = h.inverse() * Eigen::Matrix<Scalar, 3, 1>(landmark.x, landmark.y, 1);
-    CHECK(std::fabs(c(0) - (seen(0) - copy.x)) < 1e-9);
-    CHECK(std::fabs(c(1) - (seen(1) - copy.y)) < 1e-9);
+    // Values reach ~100 (every coordinate within +-30); float's ulp there is 7.6e-6 and both sides
+    // round a few times (the 3x3 inverse, the rotation), so float allows 5e-5 = 4 eps 100.
+    const Scalar value_tolerance = sizeof(Scalar) == 8 ? Scalar(1e-9) : Scalar(5e-5);
+    CHECK(std::fabs(c(0) - (seen(0) - copy.x)) < value_tolerance);
+    CHECK(std::fabs(c(1) - (seen(1) - copy.y)) < value_tolerance);
 
     auto of_frame = [&](const Pose2& f) { return factors::frameConstraint(f, landmark, copy); };
     auto of_landmark = [&](const Point2& l) { return factors::frameConstraint(frame, l, copy); };

@@ -2,6 +2,7 @@
 // and the reweighting of a linearized bearing-range factor against a direct computation.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -42,10 +43,16 @@ TEST_CASE("Robust kernels match their formulas and rho'(e) = w(e) e", "[factors]
     CHECK(cauchy.cost(s) == Approx(0.5 * kc * kc * std::log(1 + s / (kc * kc))));
     CHECK(cauchy.weight(s) == Approx(1.0 / (1 + s / (kc * kc))));
     if (e > 0) {
-      const double h = 1e-6;
+      // The kernels take and return Scalar. In float (eps 1.2e-7) a 1e-6 step vanishes in the
+      // rounding of (e + h)^2, so the step becomes 1e-3 max(1, e). Roundoff is then eps e / (2 h)
+      // = 6e-5 relative on the quadratic part, twice that with the rounded argument, and the two
+      // e within 0.001 of Huber's kink (where rho is only C1) add (h - 0.001)^2 / (4 h) = 2e-5:
+      // float allows 3e-4 (4.6e-5 seen).
+      const double h = sizeof(Scalar) == 8 ? 1e-6 : 1e-3 * std::max(1.0, e);
+      const double tolerance = sizeof(Scalar) == 8 ? 1e-5 : 3e-4;
       for (const RobustKernel* k : {&none, &huber, &cauchy}) {
         const double derivative = (k->cost((e + h) * (e + h)) - k->cost((e - h) * (e - h))) / (2 * h);
-        CHECK(derivative == Approx(k->weight(s) * e).epsilon(1e-5));
+        CHECK(derivative == Approx(k->weight(s) * e).epsilon(tolerance));
       }
     }
   }

@@ -220,7 +220,8 @@ void checkConsistent(const Recorder<P>& rec, const LmSummary& s, double initial_
     CHECK(c < previous);
     previous = c;
   }
-  CHECK(s.initial_cost == Approx(initial_cost).epsilon(1e-15));
+  // In float the summary holds the double cost rounded to Scalar: off by at most eps / 2 relative.
+  CHECK(s.initial_cost == Approx(initial_cost).epsilon(sizeof(Scalar) == 8 ? 1e-15 : double(ddfsam::kEpsilon)));
   CHECK(s.final_cost <= s.initial_cost);
   CHECK(static_cast<double>(s.final_cost) == Approx(static_cast<double>(rec.inner.cost())).epsilon(1e-15));
   CHECK(s.iterations == rec.accepted.size());
@@ -325,12 +326,18 @@ TEST_CASE("LM: curve fit reaches the least-squares optimum of an independent Gau
     const LmSummary s = h.run(rec, params);
     REQUIRE(s.status == Status::kOk);
     const Eigen::Vector2d ref = fit.gaussNewton(fit.a, fit.b);
-    CHECK(std::abs(fit.a - ref(0)) <= 1e-7 * std::abs(ref(0)));
-    CHECK(std::abs(fit.b - ref(1)) <= 1e-7 * std::abs(ref(1)));
+    // Float: LM accepts a step on the float cost, which cannot tell apart estimates whose costs
+    // differ by less than its ulp (1.9e-9 at the optimum's 0.0185), i.e. within the ellipse
+    // 1/2 d^T H d <= ulp, d_i up to sqrt(2 ulp (H^-1)_ii) = 3.9e-5 here (1.9e-5 and 2.9e-5 seen).
+    // So float allows the 4-ulp ellipse, ~1e-4 relative to a = 2, b = -1.3; the gradient H d up to
+    // lambda_max(H) = 7.3 times that: 5e-4; and the cost 4 ulp: 5e-7 relative.
+    constexpr bool kFloat = sizeof(Scalar) == 4;
+    CHECK(std::abs(fit.a - ref(0)) <= (kFloat ? 1e-4 : 1e-7) * std::abs(ref(0)));
+    CHECK(std::abs(fit.b - ref(1)) <= (kFloat ? 1e-4 : 1e-7) * std::abs(ref(1)));
     CHECK(std::abs(ref(0) - 2.0) < 0.1);  // sanity: the data came from a = 2, b = -1.3
     CHECK(std::abs(ref(1) + 1.3) < 0.1);
-    CHECK(fit.gradient(fit.a, fit.b).norm() <= 1e-6);
-    CHECK(static_cast<double>(s.final_cost) == Approx(fit.costAt(ref(0), ref(1))).epsilon(1e-10));
+    CHECK(fit.gradient(fit.a, fit.b).norm() <= (kFloat ? 5e-4 : 1e-6));
+    CHECK(static_cast<double>(s.final_cost) == Approx(fit.costAt(ref(0), ref(1))).epsilon(kFloat ? 5e-7 : 1e-10));
     CHECK(s.final_cost > 0);
     checkConsistent(rec, s, c0, params);
   }
