@@ -155,9 +155,18 @@ TEST_CASE("condense: R^T R and R^T d are the Schur complement onto the landmarks
     const MatrixXd S = R.transpose() * R;
     const double rel = (S - S_qr).norm() / S_qr.norm();
     INFO("seed " << seed << ": ||R^T R - S|| / ||S|| = " << rel);
-    CHECK(rel < 1e-9);
+    // Float: the map's QR is backward stable, so R^T R is off by a few eps ||S|| (1.7 eps seen);
+    // 2e-6 = 16 eps.
+    CHECK(rel < (sizeof(Scalar) == 8 ? 1e-9 : 2e-6));
     const VectorXd g = R.transpose() * d, g_qr = RL.transpose() * dL;
-    CHECK((g - g_qr).norm() / g_qr.norm() < 1e-9);
+    // The gradient's rounding error is ~eps ||R_L|| ||b|| (Q^T b rounded, then times R_L^T), which
+    // at the optimum (seed 1) is far above ||g|| itself: ||g|| = 3.5e-3 against ||R_L|| ||b|| = 8e3.
+    // Float therefore measures g against that scale, with 1e-6 = 8 eps (0.15 eps seen); double
+    // keeps its relative check.
+    const double g_scale = sizeof(Scalar) == 8 ? g_qr.norm() : RL.norm() * b.norm();
+    const double g_tolerance = sizeof(Scalar) == 8 ? 1e-9 : 1e-6;
+    INFO("||g|| = " << g_qr.norm() << ", ||R_L|| ||b|| = " << RL.norm() * b.norm());
+    CHECK((g - g_qr).norm() / g_scale < g_tolerance);
 
     // (b) The explicit Schur complement of the normal equations (looser: it squares the
     //     condition number).
@@ -168,7 +177,7 @@ TEST_CASE("condense: R^T R and R^T d are the Schur complement onto the landmarks
     const MatrixXd S_ne = Hll - Hpl.transpose() * ldlt.solve(Hpl);
     const VectorXd g_ne = gv.tail(nl) - Hpl.transpose() * ldlt.solve(VectorXd(gv.head(np)));
     CHECK((S - S_ne).norm() / S_ne.norm() < 1e-6);
-    CHECK((g - g_ne).norm() / g_ne.norm() < 1e-6);
+    CHECK((g - g_ne).norm() / (sizeof(Scalar) == 8 ? g_ne.norm() : g_scale) < (sizeof(Scalar) == 8 ? 1e-6 : g_tolerance));
 
     CHECK(f.graph.robot_id == 7);
     CHECK(f.graph.timestamp == 12345u);

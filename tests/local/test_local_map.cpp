@@ -361,7 +361,7 @@ TEST_CASE("LocalMap: noise-free data from a perturbed start recovers the truth",
     const auto& t = truthOf(sc, map.landmarkIdAt(k));
     worst_landmark = std::max({worst_landmark, std::abs(l.x - t.x), std::abs(l.y - t.y)});
   }
-  // Float: 2e-5 is ~5 float spacings at 40 m (1.9e-6, one spacing, seen).
+  // Float: 2e-5 is ~5 float spacings at 40 m (1.9e-6 seen).
   CHECK(worst_pose < (kFloat ? 2e-5 : 1e-6));
   CHECK(worst_landmark < (kFloat ? 2e-5 : 1e-6));
   // Pose 0 is the origin, the truth's pose 0.

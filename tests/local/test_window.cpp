@@ -17,6 +17,7 @@
 #include "ddfsam/local/marginal_prior.hpp"
 #include "ddfsam_sim/circle_scenario.hpp"
 #include "ddfsam_sim/load_local_map.hpp"
+#include "test_support/numerical_derivative.hpp"
 
 namespace {
 
@@ -31,6 +32,8 @@ using ddfsam::geometry::Pose2;
 using ddfsam::local::LocalMap;
 using ddfsam::local::PoseIndex;
 using ddfsam::sim::CircleScenario;
+
+constexpr bool kFloat = sizeof(Scalar) == 4;
 
 struct Holder {
   std::vector<unsigned char> buffer;
@@ -193,9 +196,12 @@ TEST_CASE("window: noise-free data, sliding reproduces the truth", "[local][wind
     worst_landmark = std::max({worst_landmark, std::abs(e.x - l.x), std::abs(e.y - l.y)});
   }
   INFO("worst pose error " << worst_pose << ", worst landmark error " << worst_landmark);
-  CHECK(worst_pose < 1e-6);
-  CHECK(worst_landmark < 1e-6);
-  CHECK(h.map.marginalizedCost() < 1e-10);
+  // Float: coordinates reach ~40 m, where float's spacing is 3.8e-6 m, so 2e-5 is ~5 spacings (2e-6
+  // seen); the prior's whitened residuals round at ~ulp(28 m) / sigma_odometry = 4e-5 each, so
+  // its noise-free cost bottoms out near 1e-6 rather than 1e-10 (2.7e-8 seen).
+  CHECK(worst_pose < (kFloat ? 2e-5 : 1e-6));
+  CHECK(worst_landmark < (kFloat ? 2e-5 : 1e-6));
+  CHECK(h.map.marginalizedCost() < (kFloat ? 1e-6 : 1e-10));
 }
 
 TEST_CASE("window: memory and work stay flat however long the mission", "[local][window]") {
@@ -323,9 +329,14 @@ TEST_CASE("window: the prior's Jacobian matches central finite differences away 
     CHECK(static_cast<double>(f.rhs(i)) == Approx(-static_cast<double>(r[i])).margin(1e-12));
     cost += 0.5 * static_cast<double>(r[i]) * static_cast<double>(r[i]);
   }
-  CHECK(static_cast<double>(prior.cost(pose, landmarks.data())) == Approx(cost).epsilon(1e-12));
+  // cost() sums the same n float residuals' squares in Scalar: float's recursive summation is off
+  // by at most n eps relative from the double sum here.
+  CHECK(static_cast<double>(prior.cost(pose, landmarks.data())) ==
+        Approx(cost).epsilon(kFloat ? n * static_cast<double>(ddfsam::kEpsilon) : 1e-12));
 
-  const double step = 1e-6;
+  // Float: a 1e-6 step vanishes in coordinates of ~20 m (spacing 1.9e-6), so it takes the shared
+  // float finite-difference step and tolerance (test_support/numerical_derivative.hpp).
+  const double step = kFloat ? static_cast<double>(ddfsam::test::kFdStep) : 1e-6;
   double worst = 0, scale = 0;
   for (std::uint32_t c = 0; c < n; ++c) {
     std::vector<Point2> lp = landmarks, lm = landmarks;
@@ -351,7 +362,7 @@ TEST_CASE("window: the prior's Jacobian matches central finite differences away 
     }
   }
   INFO("worst |J - J_fd| " << worst << " (largest entry " << scale << ")");
-  CHECK(worst < 1e-6 * scale);
+  CHECK(worst < (kFloat ? static_cast<double>(ddfsam::test::kFdTol) : 1e-6) * scale);
 }
 
 TEST_CASE("window: marginalized poses are kNotFound; indices stay global", "[local][window]") {

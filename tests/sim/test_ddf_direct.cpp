@@ -17,6 +17,8 @@ using namespace ddfsam::sim;
 
 namespace {
 
+constexpr bool kFloat = sizeof(Scalar) == 4;
+
 TeamScenarioParams team(std::uint64_t seed) {
   TeamScenarioParams p;
   p.robots = 3;
@@ -67,8 +69,10 @@ TEST_CASE("DDF over direct delivery: every robot holds the same map in its own f
       CHECK(robot.max_constraint_violation <= 1e-9);
       CHECK(robot.blob_bytes > 0);
       CHECK(robot.landmarks.size() == naive.landmarks.size());
-      // One fused solution, three gauges: the maps differ by a rigid motion only.
-      CHECK(rigidMismatch(robot.landmarks, ddf.robots[0].landmarks) < 1e-5);
+      // One fused solution, three gauges: the maps differ by a rigid motion only. Float adds to
+      // the solves' stopping slack (1e-5) the rounding of coordinates up to ~60 m in three
+      // gauges and in the alignment here: 8 eps x 60 m = 6e-5 (1.2e-5 in all seen).
+      CHECK(rigidMismatch(robot.landmarks, ddf.robots[0].landmarks) < (kFloat ? 7e-5 : 1e-5));
       const MapError error = landmarkErrorAligned(robot.landmarks, scenario.truth.landmarks);
       REQUIRE(error.ok);
       CHECK(error.mean <= 1.02 * naive_error.mean);
@@ -100,11 +104,16 @@ TEST_CASE("DDF with frames from frames_init reaches the same optimum as with ali
   const DdfResult b = runDdfDirect(scenario, guessed);
   REQUIRE(a.status == Status::kOk);
   REQUIRE(b.status == Status::kOk);
+  // Float: a tolerance of 1e-12 is below float's eps, and the float merit (~25 here, a sum of
+  // a few hundred rounded terms) is only resolved to its rounding noise: the two runs stop 1.6e-4
+  // apart in cost (~80 ulp) and 5.1e-5 m apart in landmarks. Float allows 5e-4 m, still 100 times
+  // below the maps' own error against the truth (0.057 m mean), which another optimum would show.
+  const double tolerance = kFloat ? 5e-4 : 1e-7;
   for (std::size_t r = 0; r < a.robots.size(); ++r) {
     REQUIRE(a.robots[r].landmarks.size() == b.robots[r].landmarks.size());
     for (std::size_t k = 0; k < a.robots[r].landmarks.size(); ++k) {
-      CHECK(std::fabs(a.robots[r].landmarks[k].x - b.robots[r].landmarks[k].x) < 1e-7);
-      CHECK(std::fabs(a.robots[r].landmarks[k].y - b.robots[r].landmarks[k].y) < 1e-7);
+      CHECK(std::fabs(a.robots[r].landmarks[k].x - b.robots[r].landmarks[k].x) < tolerance);
+      CHECK(std::fabs(a.robots[r].landmarks[k].y - b.robots[r].landmarks[k].y) < tolerance);
     }
   }
 }

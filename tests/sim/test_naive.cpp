@@ -110,7 +110,9 @@ TEST_CASE("Naive: the solution is a stationary point of an independently written
     x[f.landmark_offset[l.id] + 1] = l.y;
   }
   const double cost = f(x);
-  CHECK(cost == Approx(double(result.summary.final_cost)).epsilon(1e-9));
+  // Float: each whitened residual rounds at ~ulp(coordinates) / sigma, ~4e-5 on residuals of
+  // order 1, and the float sum keeps ~1e-6 relative (2.8e-7 seen); float allows 1e-5.
+  CHECK(cost == Approx(double(result.summary.final_cost)).epsilon(sizeof(ddfsam::Scalar) == 8 ? 1e-9 : 1e-5));
   // Gradient by central differences, in plain coordinates: at the optimum it vanishes. Compare
   // with the gradient at the naive solver's own starting point scale: a unit step of cost.
   double max_gradient = 0;

@@ -88,10 +88,14 @@ TEST_CASE("Team runner: with 50 percent loss every robot still ends with every l
     // The last blobs are those of the whole mission: the map of direct delivery, up to where the
     // local solves stop (the runner re-optimizes every 10 steps from its last estimate, direct
     // delivery once from the initial guess; both stop at a relative cost change of 1e-6).
+    // In float a relative change of 1e-6 is ~8 eps, inside the float cost's own rounding noise,
+    // so where a solve stops is several times less determined (3e-4 seen): float allows 1e-3,
+    // still 100 times below the maps' error against the truth (0.11 m mean).
+    const double tolerance = sizeof(Scalar) == 8 ? 1e-4 : 1e-3;
     REQUIRE(robot.landmarks.size() == direct.robots[r].landmarks.size());
     for (std::size_t k = 0; k < robot.landmarks.size(); ++k) {
-      CHECK(std::fabs(robot.landmarks[k].x - direct.robots[r].landmarks[k].x) < 1e-4);
-      CHECK(std::fabs(robot.landmarks[k].y - direct.robots[r].landmarks[k].y) < 1e-4);
+      CHECK(std::fabs(robot.landmarks[k].x - direct.robots[r].landmarks[k].x) < tolerance);
+      CHECK(std::fabs(robot.landmarks[k].y - direct.robots[r].landmarks[k].y) < tolerance);
     }
   }
 }
