@@ -9,7 +9,7 @@ list(FILTER DDFSAM_TEST_SOURCES EXCLUDE REGEX "/fuzz/")
 add_executable(ddfsam_tests test_main.cpp ${DDFSAM_TEST_SOURCES})
 target_include_directories(ddfsam_tests SYSTEM PRIVATE ${DDFSAM_CATCH2_INCLUDE_DIR})
 target_include_directories(ddfsam_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(ddfsam_tests PRIVATE ddfsam ddfsam_sim_core)
+target_link_libraries(ddfsam_tests PRIVATE ddfsam ddfsam_sim_core ddfsam_port)  # ddfsam_port: tests/port/
 target_compile_options(ddfsam_tests PRIVATE -Wall -Wextra)
 
 # One CTest entry per Catch2 test case, so one failure cannot hide another (and, under qemu with
