@@ -6,7 +6,9 @@ namespace ddfsam::port {
 
 Status RobotLoop::init(Robot* robot, const ddfsam_port* port, Span<std::uint8_t> buffer, const RobotLoopConfig& config) {
   robot_ = nullptr;
-  if (robot == nullptr || port == nullptr || port->now_us == nullptr) return Status::kInvalidArgument;
+  // An uninitialized Robot has no protocol: its mtu is a default and every call would fail.
+  if (robot == nullptr || !robot->initialized() || port == nullptr || port->now_us == nullptr)
+    return Status::kInvalidArgument;
   const std::size_t mtu = robot->protocol().config().mtu;
   if (mtu == 0 || buffer.data() == nullptr || buffer.size() < bufferBytes(static_cast<std::uint32_t>(mtu)))
     return Status::kInvalidArgument;

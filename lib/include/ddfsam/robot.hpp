@@ -94,6 +94,8 @@ class Robot {
   const comms::Protocol& protocol() const { return protocol_; }
   std::uint16_t id() const { return config_.robot_id; }
   std::size_t bytesUsed() const { return bytes_used_; }
+  /// The last init() succeeded.
+  bool initialized() const { return initialized_; }
 
  private:
   Status layOut(Arena& arena, const RobotConfig& config);

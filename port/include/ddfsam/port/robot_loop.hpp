@@ -70,8 +70,9 @@ class RobotLoop {
   /// one outgoing (possibly deferred) one.
   static std::size_t bufferBytes(std::uint32_t mtu) { return 2 * static_cast<std::size_t>(mtu); }
 
-  /// `robot` must be initialized and outlive the loop; `port` (with now_us set) too. `buffer`
-  /// holds at least bufferBytes(robot.protocol().config().mtu). kInvalidArgument otherwise.
+  /// `robot` must be initialized (Robot::initialized()) and outlive the loop; `port` (with now_us
+  /// set) too. `buffer` holds at least bufferBytes(robot.protocol().config().mtu).
+  /// kInvalidArgument otherwise.
   Status init(Robot* robot, const ddfsam_port* port, Span<std::uint8_t> buffer, const RobotLoopConfig& config = {});
 
   /// One round at time `now` (microseconds, the robot's protocol clock). Calls no hook but
