@@ -313,6 +313,36 @@ TEST_CASE("LM: linearizing candidates gives the very same iterates, rejected ste
   }
 }
 
+TEST_CASE("LM: a cost that cannot resolve the last gains ends the run at the first rejected step", "[nonlinear][lm]") {
+  // The curve fit with every cost rounded to a quantum of 1e-5 of the optimum's cost: what a
+  // float build's sum of ~1,000 terms looks like near the minimum. Gains below the quantum read as
+  // zero, so the last Gauss-Newton step (gain < relative_cost_tolerance, 1e-6) is rejected. That
+  // first step at a fresh linearization ends the run (kCostTolerance); without the rule LM goes on
+  // through rejection after rejection (14 solves instead of 5 here) until the step size runs out.
+  struct Rounded : CurveFit {
+    double quantum = 0;
+    double rounded(double c) const { return std::round(c / quantum) * quantum; }
+    Scalar cost() const { return Scalar(rounded(costAt(a, b))); }
+    Status evaluateCandidate(const Scalar* delta, Scalar* cost) {
+      ca = a + delta[0];
+      cb = b + delta[1];
+      *cost = Scalar(rounded(costAt(ca, cb)));
+      return Status::kOk;
+    }
+  };
+  Rounded fit;
+  const Eigen::Vector2d ref = fit.gaussNewton(1.0, 0.0);
+  const double optimum = fit.costAt(ref(0), ref(1));
+  fit.quantum = 1e-5 * optimum;
+  Harness h({2}, 25, 25, 25 * 3);
+  const LmSummary s = h.run(fit);
+  INFO("iterations " << s.iterations << ", linear solves " << s.linear_solves);
+  REQUIRE(s.status == Status::kOk);
+  CHECK(s.termination == LmTermination::kCostTolerance);
+  CHECK(s.linear_solves <= s.iterations + 1);  // at most the one rejected step that ended it
+  CHECK(fit.costAt(fit.a, fit.b) <= optimum * (1 + 2e-6));
+}
+
 TEST_CASE("LM: curve fit reaches the least-squares optimum of an independent Gauss-Newton", "[nonlinear][lm]") {
   for (const double start_b : {0.0, 2.0}) {
     INFO("start (1, " << start_b << ")");

@@ -105,10 +105,13 @@ TEST_CASE("DDF with frames from frames_init reaches the same optimum as with ali
   REQUIRE(a.status == Status::kOk);
   REQUIRE(b.status == Status::kOk);
   // Float: a tolerance of 1e-12 is below float's eps, and the float merit (~25 here, a sum of
-  // a few hundred rounded terms) is only resolved to its rounding noise: the two runs stop 1.6e-4
-  // apart in cost (~80 ulp) and 5.1e-5 m apart in landmarks. Float allows 5e-4 m, still 100 times
-  // below the maps' own error against the truth (0.057 m mean), which another optimum would show.
-  const double tolerance = kFloat ? 5e-4 : 1e-7;
+  // a few hundred rounded terms) is only resolved to its rounding noise: the runs stop anywhere in
+  // a band ~100 ulp (~3e-4) wide in cost. Along the flattest landmark direction (curvature ~1e2
+  // per m^2: sigma ~0.1 m) that band spans sqrt(2 * 3e-4 / 1e2) = 2.4e-3 m. Seen: 5.1e-5 m, and
+  // 5.4e-4 m once the local maps stopped one rejected step earlier (the same local costs to 9
+  // digits). Float allows 2.5e-3 m, still 20 times below the maps' own error against the truth
+  // (0.057 m mean), which another optimum would show.
+  const double tolerance = kFloat ? 2.5e-3 : 1e-7;
   for (std::size_t r = 0; r < a.robots.size(); ++r) {
     REQUIRE(a.robots[r].landmarks.size() == b.robots[r].landmarks.size());
     for (std::size_t k = 0; k < a.robots[r].landmarks.size(); ++k) {

@@ -45,7 +45,8 @@ struct LmParams {
 
 enum class LmTermination : std::uint8_t {
   kNone = 0,
-  kCostTolerance,       ///< Relative or absolute cost change below tolerance.
+  kCostTolerance,       ///< Relative or absolute cost change below tolerance (achieved, or
+                        ///< predicted by a fresh linearization's first step, then rejected).
   kStepTolerance,       ///< Step norm below tolerance.
   kMaxIterations,       ///< Iteration limit reached (status kNotConverged).
   kLambdaLimit,         ///< No step reduces the cost (status kDiverged, or ok at a minimum).
@@ -131,6 +132,7 @@ LmSummary optimizeLm(Problem& problem, const LmParams& params, linear::LinearSys
   // the model with itself.
   Scalar model_cost_at_zero = cost;
   bool relinearize = true;
+  bool first_step_here = true;  // the next solve is the first at this linearization point
   const std::uint32_t max_linearizations = params.max_iterations;
   std::uint32_t linearizations = 0;
   while (true) {
@@ -159,6 +161,7 @@ LmSummary optimizeLm(Problem& problem, const LmParams& params, linear::LinearSys
       system.columnSquaredNorms(ws.diagonal);
       model_cost_at_zero = Scalar(0.5) * rhsSquaredNorm(system);
       relinearize = false;
+      first_step_here = true;
     }
     const std::uint32_t n = system.totalDim();
     dampingDiagonal(params, ws.diagonal, n, lambda, ws.damping);
@@ -182,6 +185,8 @@ LmSummary optimizeLm(Problem& problem, const LmParams& params, linear::LinearSys
       st = problem.evaluateCandidate(ws.delta, &candidate_cost);
     }
     const bool valid = st == Status::kOk && candidate_cost == candidate_cost;
+    const bool first_step = first_step_here;
+    first_step_here = false;
     const Scalar actual = cost - candidate_cost;
     const Scalar rho = (valid && predicted > 0) ? actual / predicted : Scalar(-1);
     Scalar step_norm2 = 0;
@@ -208,6 +213,15 @@ LmSummary optimizeLm(Problem& problem, const LmParams& params, linear::LinearSys
       // A step too small to change anything means we sit at the minimum already.
       if (std::sqrt(step_norm2) <= params.step_tolerance) {
         summary.termination = LmTermination::kStepTolerance;
+        break;
+      }
+      // The first step from a new linearization, with lambda just lowered, predicts a gain that
+      // would have ended the run had it been accepted: the rejection is the cost's rounding, not a
+      // bad model (float builds meet this: the cost of ~1,000 terms is only good to ~1e-5 relative
+      // there, and each further try would be another factorization for nothing). A model that is
+      // wrong predicts large gains it does not deliver, and goes on to the lambda limit.
+      if (first_step && valid && predicted <= params.relative_cost_tolerance * cost) {
+        summary.termination = LmTermination::kCostTolerance;
         break;
       }
       lambdaAfterReject(&lambda, &nu);
