@@ -24,10 +24,11 @@ if [ -z "$cxx" ]; then
 fi
 command -v "$cxx" >/dev/null 2>&1 || { echo "run_fuzzers.sh: $cxx not found (apt-get install -y clang libclang-rt-dev)" >&2; exit 2; }
 
-# Target name -> the sources it needs besides tests/fuzz/fuzz_<name>.cpp (paths from the repo root).
+# Target name -> the sources it needs besides tests/fuzz/fuzz_<name>.cpp (paths from the repo root;
+# the blob decoder takes the whole wire module, whatever its files).
 declare -A sources=(
   [scenario_reader]="sim_host/src/scenario_io.cpp"
-  [blob_decode]="lib/src/wire/blob.cpp lib/src/core/crc32c.cpp lib/src/condensed/condensed_graph.cpp lib/src/core/arena.cpp lib/src/core/assert.cpp lib/src/core/status.cpp"
+  [blob_decode]="$(cd "$root" && echo lib/src/wire/*.cpp) lib/src/core/crc32c.cpp lib/src/condensed/condensed_graph.cpp lib/src/core/arena.cpp lib/src/core/assert.cpp lib/src/core/status.cpp"
   [message_decode]="lib/src/comms/messages.cpp lib/src/comms/protocol.cpp lib/src/comms/slot_cache.cpp lib/src/core/crc32c.cpp lib/src/core/arena.cpp lib/src/core/assert.cpp lib/src/core/status.cpp"
 )
 
