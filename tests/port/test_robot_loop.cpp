@@ -33,7 +33,9 @@
 #include "ddfsam/wire/blob.hpp"
 #include "ddfsam_sim/load_local_map.hpp"
 #include "ddfsam_sim/pose_math.hpp"
+#include "ddfsam_sim/random.hpp"
 #include "ddfsam_sim/scenario.hpp"
+#include "test_support/team_robot_config.hpp"
 
 using namespace ddfsam;
 
@@ -41,16 +43,13 @@ namespace {
 
 using Bytes = std::vector<std::uint8_t>;
 
-struct SplitMix {
-  std::uint64_t state;
-  std::uint64_t next() {
-    std::uint64_t z = (state += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
-  }
-  double uniform() { return static_cast<double>(next() >> 11) * (1.0 / 9007199254740992.0); }
+// The sim's seeded source (the same stream on every platform), with a bounded integer.
+struct Dice {
+  explicit Dice(std::uint64_t seed) : random(seed) {}
+  double uniform() { return random.uniform(); }
+  std::uint64_t next() { return random.next(); }
   std::size_t below(std::size_t n) { return static_cast<std::size_t>(next() % n); }
+  sim::Random random;
 };
 
 // --- the fake port ---------------------------------------------------------------------------------
@@ -99,7 +98,7 @@ struct Endpoint {
   std::deque<int> send_script;           // answers of the next send calls
   double p_send_again = 0;               // then random answers
   double p_send_error = 0;
-  SplitMix faults{7};
+  Dice faults{7};
   std::uint64_t copies = 0;   // datagrams the radio delivered to it
   std::uint64_t mangled = 0;  // ... and mangled ones
   // Over the whole run.
@@ -185,7 +184,7 @@ class FakeRadio {
   }
 
 
-  SplitMix rng_;
+  Dice rng_;
   std::vector<Endpoint*> endpoints_;
   std::vector<std::vector<bool>> links_;
 };
@@ -326,13 +325,7 @@ struct TeamOptions {
 };
 
 RobotConfig robotConfig(const sim::Scenario& scenario, std::size_t r, std::uint32_t mtu) {
-  RobotConfig config;
-  config.robot_id = static_cast<std::uint16_t>(scenario.robots[r].id);
-  config.local = sim::configFor(scenario.robots[r]);
-  std::uint32_t team = 0;
-  for (const sim::RobotData& robot : scenario.robots) team = std::max(team, sim::configFor(robot).max_landmarks);
-  config.local.max_landmarks = team;  // every robot sized alike, as a team would be
-  config.team_max_landmarks = team;
+  RobotConfig config = test::teamRobotConfig(scenario, r);
   config.max_slots = static_cast<std::uint32_t>(scenario.robots.size());
   config.protocol.mtu = mtu;
   config.protocol.announce_interval_us = 1000000;
@@ -363,7 +356,7 @@ class Team {
       ep.radio = &radio;
       ep.index = r;
       ep.mtu = options.mtu;
-      ep.faults = SplitMix{seed * 31 + r};
+      ep.faults = Dice{seed * 31 + r};
       ep.port.context = &ep;
       ep.port.now_us = &fakeNowUs;
       ep.port.send = &fakeSend;

@@ -10,6 +10,7 @@
 #include "ddfsam_sim/ddf_direct.hpp"
 #include "ddfsam_sim/load_local_map.hpp"
 #include "ddfsam_sim/scenario.hpp"
+#include "test_support/team_robot_config.hpp"
 
 using namespace ddfsam;
 
@@ -35,13 +36,7 @@ sim::Scenario smallTeam() {
 }
 
 RobotConfig configFor(const sim::Scenario& scenario, std::size_t r) {
-  RobotConfig config;
-  config.robot_id = static_cast<std::uint16_t>(scenario.robots[r].id);
-  config.local = sim::configFor(scenario.robots[r]);
-  std::uint32_t team = 0;
-  for (const sim::RobotData& robot : scenario.robots) team = std::max(team, sim::configFor(robot).max_landmarks);
-  config.local.max_landmarks = team;  // every robot sized alike, as a team would be
-  config.team_max_landmarks = team;
+  RobotConfig config = test::teamRobotConfig(scenario, r);
   config.max_slots = 4;
   config.protocol.mtu = 200;
   config.protocol.announce_interval_us = 100000;
