@@ -436,7 +436,9 @@ TEST_CASE("LocalMap: with a robust kernel the optimizer's cost is the map's cost
     REQUIRE(s.status == Status::kOk);
     CHECK(s.initial_cost == start);
     CHECK(s.final_cost < 0.5 * start);
-    CHECK(s.final_cost == h->map.cost());  // bit for bit: the same terms in the same order
+    // The same terms in the same order (bitwise on x86-64; where the compiler contracts
+    // multiply-adds, as on armhf, the two code paths may differ in the last bits).
+    CHECK(std::abs(s.final_cost - h->map.cost()) <= 4 * ddfsam::kEpsilon * h->map.cost());
   }
 }
 
@@ -457,9 +459,10 @@ TEST_CASE("LocalMap: accepted steps never increase the cost", "[local][local_map
       CHECK((s.status == Status::kOk || s.status == Status::kNotConverged));
       CHECK(s.initial_cost == Approx(previous).epsilon(1e-12));
       CHECK(s.final_cost <= s.initial_cost);
-      // Exactly: the optimizer takes a candidate's cost from its linearization, which sums the
-      // same terms in the same order as cost().
-      CHECK(h->map.cost() == s.final_cost);
+      // The optimizer takes a candidate's cost from its linearization, which sums the same terms
+      // in the same order as cost(): equal to the last bits (bitwise on x86-64; multiply-add
+      // contraction, as on armhf, may round the two code paths apart).
+      CHECK(std::abs(s.final_cost - h->map.cost()) <= 4 * ddfsam::kEpsilon * h->map.cost());
       CHECK(h->map.cost() <= previous);
       if (h->map.cost() < previous) ++improved;
       previous = h->map.cost();

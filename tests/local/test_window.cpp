@@ -99,8 +99,8 @@ void drive(const CircleScenario& sc, LocalMap& map, int every, AfterPose after_p
       const auto summary = map.optimize();
       REQUIRE(summary.status == Status::kOk);
       // The optimizer's cost (from the candidates' linearizations, marginal prior included) is
-      // exactly the map's own.
-      REQUIRE(summary.final_cost == map.cost());
+      // the map's own to the last bits (bitwise where multiply-adds are not contracted).
+      REQUIRE(std::abs(summary.final_cost - map.cost()) <= 4 * ddfsam::kEpsilon * map.cost());
     }
     after_pose(k);
   }

@@ -124,7 +124,7 @@ class LocalMap {
   };
   Status layOut(Arena& arena, const Config& config);
   Status linearize(linear::LinearSystem& system) const { return linearizeAt(system, poses_, landmarks_, nullptr); }
-  /// Linearizes at the given estimate; with `cost`, also its cost, bitwise what costAt() gives.
+  /// Linearizes at the given estimate; with `cost`, also its cost, summed as costAt() sums it.
   Status linearizeAt(linear::LinearSystem& system, const geometry::Pose2* poses, const geometry::Point2* landmarks,
                      Scalar* cost) const;
   Status marginalizeOldest();

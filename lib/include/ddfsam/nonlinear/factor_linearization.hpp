@@ -12,9 +12,10 @@
 
 namespace ddfsam::nonlinear {
 
-// Each add* function also adds the factor's cost to *cost when `cost` is given: the same value,
-// bit for bit, that the factor's cost evaluation alone gives, so an optimizer can take the cost
-// at a point from the linearization it needs there anyway.
+// Each add* function also adds the factor's cost to *cost when `cost` is given: the same
+// arithmetic as the factor's cost evaluation alone (bitwise the same value unless the compiler
+// contracts multiply-adds differently in the two), so an optimizer can take the cost at a point
+// from the linearization it needs there anyway.
 
 Status addPriorPose2(linear::LinearSystem& system, linear::VarIndex pose_var, const factors::PriorPose2& factor,
                      const geometry::Pose2& pose, Scalar* cost = nullptr);
