@@ -10,21 +10,16 @@ std::uint32_t teamLandmarks(const RobotConfig& config) {
   return config.team_max_landmarks != 0 ? config.team_max_landmarks : config.local.max_landmarks;
 }
 
-// The largest blob of `landmarks` landmarks in any precision: peers choose their own.
-std::size_t largestBlob(std::uint32_t landmarks) {
-  std::size_t bytes = 0;
-  for (wire::Precision p : {wire::Precision::kFloat32, wire::Precision::kFloat16, wire::Precision::kQuant16}) {
-    const std::size_t b = wire::encodedSize(landmarks, p);
-    if (b > bytes) bytes = b;
-  }
-  return bytes;
-}
+// The largest blob a slot must hold: the team's precision (every robot of a team codes its graphs
+// the same way, RobotConfig::precision), at the team's landmark capacity. A larger blob is
+// refused by the protocol like any oversized one.
+std::size_t largestBlob(const RobotConfig& config) { return wire::encodedSize(teamLandmarks(config), config.precision); }
 
 comms::ProtocolConfig protocolConfig(const RobotConfig& config) {
   comms::ProtocolConfig p = config.protocol;
   p.own_robot_id = config.robot_id;
   p.max_slots = config.max_slots;
-  p.max_blob_bytes = static_cast<std::uint32_t>(largestBlob(teamLandmarks(config)));
+  p.max_blob_bytes = static_cast<std::uint32_t>(largestBlob(config));
   return p;
 }
 
@@ -53,20 +48,73 @@ void* region(Arena& arena, std::size_t bytes) { return arena.allocateBytes(bytes
 
 }  // namespace
 
+Status Robot::footprint(const RobotConfig& config, RobotFootprint* out) {
+  if (out == nullptr) return Status::kInvalidArgument;
+  *out = RobotFootprint{};
+  if (!validConfig(config)) return Status::kInvalidArgument;
+  RobotFootprint f;
+  f.local_persistent = local::LocalMap::persistentBytes(config.local);
+  f.protocol = comms::Protocol::requiredBytes(protocolConfig(config));
+  f.neighborhood_persistent = neighborhood::NeighborhoodMap::persistentBytes(neighborhoodConfig(config));
+  f.local_scratch = local::LocalMap::scratchBytes(config.local);
+  f.neighborhood_scratch = neighborhood::NeighborhoodMap::scratchBytes(neighborhoodConfig(config));
+  Arena graphs;
+  condensed::CondensedGraph counted;
+  (void)counted.init(graphs, config.local.max_landmarks);
+  (void)counted.init(graphs, teamLandmarks(config));
+  (void)graphs.allocate<std::uint8_t>(wire::encodedSize(config.local.max_landmarks, config.precision));
+  f.graphs = graphs.used();
+  if (f.local_persistent == 0 || f.protocol == 0 || f.neighborhood_persistent == 0 || f.local_scratch == 0 ||
+      f.neighborhood_scratch == 0 || graphs.failed())
+    return Status::kInvalidArgument;
+  // Each region starts at max_align_t: count its worst-case padding, as the Arena does.
+  const std::uint64_t pad = alignof(std::max_align_t) - 1;
+  const std::uint64_t persistent = std::uint64_t(f.local_persistent) + f.protocol + f.neighborhood_persistent + f.graphs + 4 * pad;
+  const std::uint64_t scratch = (f.local_scratch > f.neighborhood_scratch ? f.local_scratch : f.neighborhood_scratch) + pad;
+  if (persistent + scratch > static_cast<std::size_t>(-1)) return Status::kInvalidArgument;
+  f.persistent = static_cast<std::size_t>(persistent);
+  f.scratch = static_cast<std::size_t>(scratch);
+  f.total = f.persistent + f.scratch;
+  *out = f;
+  return Status::kOk;
+}
+
 std::size_t Robot::requiredBytes(const RobotConfig& config) {
-  if (!validConfig(config)) return 0;
-  Arena counter;
-  Robot probe;
-  (void)probe.layOut(counter, config);
-  return counter.used();
+  RobotFootprint f;
+  return footprint(config, &f) == Status::kOk ? f.total : 0;
+}
+
+std::size_t Robot::persistentBytes(const RobotConfig& config) {
+  RobotFootprint f;
+  return footprint(config, &f) == Status::kOk ? f.persistent : 0;
+}
+
+std::size_t Robot::scratchBytes(const RobotConfig& config) {
+  RobotFootprint f;
+  return footprint(config, &f) == Status::kOk ? f.scratch : 0;
 }
 
 Status Robot::init(const RobotConfig& config, void* buffer, std::size_t bytes) {
   initialized_ = false;
-  if (buffer == nullptr || !validConfig(config)) return Status::kInvalidArgument;
-  Arena arena(buffer, bytes);
-  DDF_TRY(layOut(arena, config));
-  bytes_used_ = arena.used();
+  RobotFootprint f;
+  if (buffer == nullptr || footprint(config, &f) != Status::kOk) return Status::kInvalidArgument;
+  if (bytes < f.total) return Status::kOutOfMemory;
+  return init(config, buffer, f.persistent, static_cast<unsigned char*>(buffer) + f.persistent, bytes - f.persistent);
+}
+
+Status Robot::init(const RobotConfig& config, void* persistent, std::size_t persistent_bytes, void* scratch,
+                   std::size_t scratch_bytes) {
+  initialized_ = false;
+  RobotFootprint f;
+  if (persistent == nullptr || scratch == nullptr || footprint(config, &f) != Status::kOk) return Status::kInvalidArgument;
+  if (persistent_bytes < f.persistent || scratch_bytes < f.scratch) return Status::kOutOfMemory;
+  // The scratch region at max_align_t, as every module's layout assumes.
+  const std::uintptr_t at = reinterpret_cast<std::uintptr_t>(scratch);
+  const std::size_t skip = (alignof(std::max_align_t) - (at & (alignof(std::max_align_t) - 1))) & (alignof(std::max_align_t) - 1);
+  scratch_ = Scratch(static_cast<unsigned char*>(scratch) + skip, scratch_bytes - skip);
+  Arena arena(persistent, persistent_bytes);
+  DDF_TRY(layOut(arena, config, f));
+  bytes_used_ = arena.used() + scratch_bytes;
   own_blob_bytes_ = 0;
   local_summary_ = nonlinear::LmSummary{};
   ever_refreshed_ = false;
@@ -75,30 +123,26 @@ Status Robot::init(const RobotConfig& config, void* buffer, std::size_t bytes) {
   return Status::kOk;
 }
 
-// The one layout; on a counting arena it only measures.
-Status Robot::layOut(Arena& arena, const RobotConfig& config) {
+// The persistent layout; both solvers take turns in scratch_.
+Status Robot::layOut(Arena& arena, const RobotConfig& config, const RobotFootprint& f) {
   config_ = config;
-  const comms::ProtocolConfig protocol = protocolConfig(config);
-  const neighborhood::NeighborhoodConfig hood = neighborhoodConfig(config);
-  const std::size_t local_bytes = local::LocalMap::requiredBytes(config.local);
-  const std::size_t protocol_bytes = comms::Protocol::requiredBytes(protocol);
-  const std::size_t hood_bytes = neighborhood::NeighborhoodMap::requiredBytes(hood);
-  void* local_region = region(arena, local_bytes);
-  void* protocol_region = region(arena, protocol_bytes);
-  void* hood_region = region(arena, hood_bytes);
-  condensed::CondensedGraph counted;
-  DDF_TRY((arena.counting() ? counted : own_graph_).init(arena, config.local.max_landmarks));
-  DDF_TRY((arena.counting() ? counted : peer_graph_).init(arena, teamLandmarks(config)));
-  own_blob_capacity_ = wire::encodedSize(config.local.max_landmarks, config.precision);
-  own_blob_ = arena.allocate<std::uint8_t>(own_blob_capacity_);
-  if (arena.counting()) return Status::kOk;
+  void* local_region = region(arena, f.local_persistent);
+  void* protocol_region = region(arena, f.protocol);
+  void* hood_region = region(arena, f.neighborhood_persistent);
+  void* graphs_region = region(arena, f.graphs);
   if (arena.failed()) return Status::kOutOfMemory;
-  DDF_TRY(local_.init(config.local, local_region, local_bytes));
-  comms::ProtocolConfig with_validator = protocol;
+  Arena graphs(graphs_region, f.graphs);
+  DDF_TRY(own_graph_.init(graphs, config.local.max_landmarks));
+  DDF_TRY(peer_graph_.init(graphs, teamLandmarks(config)));
+  own_blob_capacity_ = wire::encodedSize(config.local.max_landmarks, config.precision);
+  own_blob_ = graphs.allocate<std::uint8_t>(own_blob_capacity_);
+  if (graphs.failed()) return Status::kOutOfMemory;
+  DDF_TRY(local_.init(config.local, local_region, f.local_persistent, &scratch_));
+  comms::ProtocolConfig with_validator = protocolConfig(config);
   with_validator.validate_blob = &Robot::validateBlob;
   with_validator.validate_context = this;
-  DDF_TRY(protocol_.init(with_validator, protocol_region, protocol_bytes));
-  return neighborhood_.init(hood, hood_region, hood_bytes);
+  DDF_TRY(protocol_.init(with_validator, protocol_region, f.protocol));
+  return neighborhood_.init(neighborhoodConfig(config), hood_region, f.neighborhood_persistent, &scratch_);
 }
 
 Result<local::PoseIndex> Robot::addPose(const geometry::Pose2& odometry, const Mat3& information) {

@@ -181,6 +181,14 @@ struct System {
   }
 };
 
+// A workspace that holds dense fill of `n` unknowns whatever the ordering (rows of at most
+// max_rows per factor): every conditional and pending factor dense, plus the widest stack. Tests
+// only: the library sizes its workspaces from countWorkspace() or from bounds on its structure.
+std::size_t denseFillBytes(std::uint32_t n, std::uint32_t max_rows) {
+  return SparseQr::columnScaleBytes(n) + 2 * n * SparseQr::conditionalBytes(n, n, n) +
+         2 * SparseQr::stackBytes(2 * n + max_rows + n, n);
+}
+
 struct Solver {
   std::vector<unsigned char> buffer;
   SparseQr qr;
@@ -197,9 +205,7 @@ struct Solver {
   Status init(const ProblemSpec& p, std::size_t workspace_bytes) {
     return init(static_cast<std::uint32_t>(p.dims.size()), static_cast<std::uint32_t>(p.factors.size()), workspace_bytes);
   }
-  Status initDenseBound(const ProblemSpec& p) {
-    return init(p, SparseQr::denseWorkspaceBound(p.totalDim(), p.maxRows()));
-  }
+  Status initDenseBound(const ProblemSpec& p) { return init(p, denseFillBytes(p.totalDim(), p.maxRows())); }
 };
 
 struct Orderer {
@@ -656,7 +662,7 @@ TEST_CASE("SparseQr: a failed factorization leaves the solver reusable", "[linea
   Orderer orderer(6);
   REQUIRE(orderer.ordering.setNatural(6) == Status::kOk);
   Solver solver;
-  REQUIRE(solver.init(6, 20, SparseQr::denseWorkspaceBound(std::max(good.totalDim(), bad.totalDim()), 4)) == Status::kOk);
+  REQUIRE(solver.init(6, 20, denseFillBytes(std::max(good.totalDim(), bad.totalDim()), 4)) == Status::kOk);
   REQUIRE(solver.qr.factorize(sys_bad.system, orderer.ordering) == Status::kSingular);
   REQUIRE(solver.qr.factorize(sys_good.system, orderer.ordering) == Status::kOk);
   const Dense dense = assembleDense(good);
@@ -705,12 +711,16 @@ TEST_CASE("SparseQr: workspace exhaustion is kOutOfMemory and the high-water mar
         CHECK(solver.qr.workspaceHighWater() <= bytes);
       }
 
+      // The counting mode predicted exactly that peak, from the structure alone.
+      std::size_t counted = 0;
+      REQUIRE(big.qr.countWorkspace(sys.system, orderer.ordering, /*damped=*/false, &counted) == Status::kOk);
+      CHECK(counted == high_water);
+
       // Shrink until it fails: every success below the high-water mark (compaction and the
       // compressing stack at work) must still be the right answer.
-      std::size_t smallest_ok = high_water;
       bool failed = false;
       int tries = 0;
-      for (std::size_t bytes = high_water; bytes > 64; bytes = bytes * 95 / 100, ++tries) {
+      for (std::size_t bytes = high_water - 16; bytes > 64; bytes = bytes * 95 / 100, ++tries) {
         Solver solver;
         REQUIRE(solver.init(p, bytes) == Status::kOk);
         const Status st = solver.qr.factorize(sys.system, orderer.ordering);
@@ -727,17 +737,40 @@ TEST_CASE("SparseQr: workspace exhaustion is kOutOfMemory and the high-water mar
         CHECK(std::abs(solver.qr.residualSquaredNorm() - (dense.A * x_ref - dense.b).squaredNorm()) <=
               kTol * dense.b.squaredNorm());
         if (tries % 3 == 0) checkFactorization(p, dense, solver.qr, orderer.ordering);
-        smallest_ok = bytes;
       }
       CHECK(failed);
-      UNSCOPED_INFO("smallest workspace that worked: " << smallest_ok << " of " << high_water << " bytes");
-      // The shrinking really went below what the unpressured run used.
-      CHECK(smallest_ok < high_water * 9 / 10);
     }
   }
 }
 
-TEST_CASE("SparseQr: denseWorkspaceBound holds any ordering damped or not", "[linear][sparse_qr]") {
+TEST_CASE("SparseQr: a tall front compresses below the counted peak and stays exact", "[linear][sparse_qr]") {
+  // One variable with many rows (a pose seen a hundred times): the staircase stack holds them all,
+  // the compressing one only front + tallest block + damping rows.
+  std::mt19937 rng(77);
+  ProblemSpec p;
+  p.dims = {3, 2, 2, 2};
+  for (int i = 0; i < 120; ++i) p.addFactor({0, static_cast<VarIndex>(1 + i % 3)}, 2, rng);
+  p.addFactor({1}, 2, rng);
+  p.addFactor({2}, 2, rng);
+  p.addFactor({3}, 2, rng);
+  System sys;
+  REQUIRE(sys.build(p) == Status::kOk);
+  const Dense dense = assembleDense(p);
+  const VectorXd x_ref = denseSolve(dense.A, dense.b);
+  Orderer orderer(4);
+  REQUIRE(orderer.ordering.setNatural(4) == Status::kOk);
+  Solver big;
+  REQUIRE(big.initDenseBound(p) == Status::kOk);
+  std::size_t counted = 0;
+  REQUIRE(big.qr.countWorkspace(sys.system, orderer.ordering, false, &counted) == Status::kOk);
+  Solver solver;
+  REQUIRE(solver.init(p, counted / 2) == Status::kOk);
+  REQUIRE(solver.qr.factorize(sys.system, orderer.ordering) == Status::kOk);
+  CHECK(solver.qr.workspaceHighWater() <= counted / 2);
+  CHECK(relErr(solveX(solver.qr, p.totalDim()), x_ref) <= kTol);
+}
+
+TEST_CASE("SparseQr: a dense-fill workspace holds any ordering damped or not", "[linear][sparse_qr]") {
   std::mt19937 rng(123);
   for (int trial = 0; trial < 3; ++trial) {
     ProblemSpec p = randomProblem(rng, 14, 25);
@@ -770,7 +803,7 @@ TEST_CASE("SparseQr: more variables or factors than its capacity is kCapacityExc
   REQUIRE(sys.build(p) == Status::kOk);
   Orderer orderer(6);
   REQUIRE(orderer.ordering.setNatural(6) == Status::kOk);
-  const std::size_t ws = SparseQr::denseWorkspaceBound(p.totalDim(), p.maxRows());
+  const std::size_t ws = denseFillBytes(p.totalDim(), p.maxRows());
   {
     Solver solver;
     REQUIRE(solver.init(5, 11, ws) == Status::kOk);
@@ -1101,4 +1134,59 @@ TEST_CASE("SparseQr solveNormal applies the dense inverse of A^T A for every ord
   SparseQr unfactorized;
   Scalar v = 0;
   CHECK(unfactorized.solveNormal(&v, &v) == Status::kNotInitialized);
+}
+
+TEST_CASE("SparseQr: the counting mode equals the live peak of the factorization, which then fits exactly",
+          "[linear][sparse_qr][memory]") {
+  std::mt19937 rng(2026);
+  std::vector<ProblemSpec> problems;
+  for (int i = 0; i < 6; ++i) problems.push_back(randomProblem(rng, 8 + 4 * i, 10 + 8 * i));
+  for (int i = 0; i < 4; ++i) problems.push_back(slamProblem(rng, 10 + 15 * i, 4 + 5 * i));
+  {
+    // Rank the numbers do not have: a factor repeated with the same values (and a variable whose
+    // only rows are those copies) leaves pending factors with fewer pivot rows than the structure
+    // allows; they are padded with zero rows, so the memory is still the structure's.
+    ProblemSpec p = slamProblem(rng, 12, 6);
+    FactorSpec copy = p.factors[5];
+    p.factors.push_back(copy);
+    p.factors.push_back(copy);
+    problems.push_back(p);
+  }
+  for (std::size_t t = 0; t < problems.size(); ++t) {
+    const ProblemSpec& p = problems[t];
+    System sys;
+    REQUIRE(sys.build(p) == Status::kOk);
+    const Dense dense = assembleDense(p);
+    const std::uint32_t nv = static_cast<std::uint32_t>(p.dims.size());
+    std::vector<Scalar> damping(p.totalDim(), Scalar(0.25));
+    for (OrderKind kind : kAllOrders) {
+      Orderer orderer(nv);
+      makeOrdering(kind, p, sys.system, orderer, rng);
+      for (int damped = 0; damped < 2; ++damped) {
+        INFO("problem " << t << ", ordering " << name(kind) << (damped ? ", damped" : ""));
+        const Scalar* d = damped ? damping.data() : nullptr;
+        // The count needs room for keys only: a small workspace does.
+        Solver counter;
+        REQUIRE(counter.init(p, 64 * 1024) == Status::kOk);
+        std::size_t counted = 0;
+        REQUIRE(counter.qr.countWorkspace(sys.system, orderer.ordering, damped != 0, &counted) == Status::kOk);
+        CHECK(counter.qr.workspaceHighWater() == 0);  // a count is not a use
+        // With twice the room (no pressure at all) the live peak is the count.
+        Solver big;
+        REQUIRE(big.init(p, 2 * counted) == Status::kOk);
+        REQUIRE(big.qr.factorize(sys.system, orderer.ordering, d) == Status::kOk);
+        CHECK(big.qr.workspaceHighWater() == counted);
+        // A workspace of exactly the count: the same solution, the same peak, no compression.
+        Solver exact;
+        REQUIRE(exact.init(p, counted) == Status::kOk);
+        REQUIRE(exact.qr.factorize(sys.system, orderer.ordering, d) == Status::kOk);
+        CHECK(exact.qr.workspaceHighWater() == counted);
+        if (!damped) CHECK(relErr(solveX(exact.qr, p.totalDim()), denseSolve(dense.A, dense.b)) <= kTol);
+        // The count runs in the workspace it predicts (it stores keys only).
+        std::size_t recounted = 0;
+        REQUIRE(exact.qr.countWorkspace(sys.system, orderer.ordering, damped != 0, &recounted) == Status::kOk);
+        CHECK(recounted == counted);
+      }
+    }
+  }
 }

@@ -49,7 +49,7 @@ struct Harness {
     std::uint32_t total = 0;
     for (std::uint8_t d : dims) total += d;
     LinearSystemCapacity cap{static_cast<std::uint32_t>(dims.size()), max_factors, max_keys, max_scalars};
-    SparseQrCapacity qr{cap.max_variables, max_factors, SparseQr::denseWorkspaceBound(total, 8)};
+    SparseQrCapacity qr{cap.max_variables, max_factors, std::size_t(64) * (total + 8) * (total + 8) * sizeof(Scalar)};
     const std::uint32_t ws_dim = workspace_dim != 0 ? workspace_dim : total;
     auto layOut = [&](Arena& arena) {
       REQUIRE(system.init(arena, cap) == Status::kOk);

@@ -13,6 +13,7 @@
 #include "ddfsam/condensed/condensed_graph.hpp"
 #include "ddfsam/core/config.hpp"
 #include "ddfsam/core/result.hpp"
+#include "ddfsam/core/scratch.hpp"
 #include "ddfsam/core/span.hpp"
 #include "ddfsam/core/status.hpp"
 #include "ddfsam/local/local_map.hpp"
@@ -33,7 +34,7 @@ struct RobotConfig {
   std::uint32_t team_max_landmarks = 0;
   /// Distinct landmarks of the neighbourhood map; 0 means max_slots * team_max_landmarks.
   std::uint32_t neighborhood_max_landmarks = 0;
-  /// Sparse solver workspace of the neighbourhood map (0: its dense-fill bound).
+  /// Sparse solver workspace of the neighbourhood map (0: the guaranteed bound, docs/memory.md).
   std::size_t neighborhood_workspace_bytes = 0;
   /// How the own condensed graph is coded on the wire.
   wire::Precision precision = wire::kDefaultPrecision;
@@ -42,6 +43,21 @@ struct RobotConfig {
   comms::ProtocolConfig protocol;
   /// Local optimization before each share().
   nonlinear::LmParams local_lm;
+};
+
+/// Where a Robot's memory goes (bytes; docs/memory.md). Persistent regions live as long as the
+/// robot; the scratch is one region that the local solves and the neighbourhood solve take turns
+/// in, so it is the larger of the two, not their sum.
+struct RobotFootprint {
+  std::size_t local_persistent = 0;         ///< estimate, measurements, the window's prior
+  std::size_t protocol = 0;                 ///< the K slots (team precision) and transfer state
+  std::size_t neighborhood_persistent = 0;  ///< the fused graphs, frames, the map
+  std::size_t graphs = 0;                   ///< own condensed graph, a decode buffer, own blob
+  std::size_t local_scratch = 0;            ///< one local solve (optimize, condense, marginalize)
+  std::size_t neighborhood_scratch = 0;     ///< one neighbourhood solve or covariance query
+  std::size_t persistent = 0;               ///< the persistent regions, aligned
+  std::size_t scratch = 0;                  ///< max of the two scratch needs, aligned
+  std::size_t total = 0;                    ///< persistent + scratch = requiredBytes()
 };
 
 /// A Robot stays where init() put it: its protocol calls back into it (the blob validator), so
@@ -53,8 +69,19 @@ class Robot {
   Robot& operator=(const Robot&) = delete;
 
   /// Bytes init() needs (exact at any alignment); 0 for a configuration init() would refuse.
+  /// Enough for every mission within the capacities: no operation can fail with kOutOfMemory
+  /// (capacities exceeded are kCapacityExceeded).
   static std::size_t requiredBytes(const RobotConfig& config);
+  /// The regions behind requiredBytes(); kInvalidArgument for a configuration init() would refuse.
+  static Status footprint(const RobotConfig& config, RobotFootprint* out);
+  static std::size_t persistentBytes(const RobotConfig& config);
+  static std::size_t scratchBytes(const RobotConfig& config);
+  /// One buffer of at least requiredBytes(): persistent state first, the scratch after it.
   Status init(const RobotConfig& config, void* buffer, std::size_t bytes);
+  /// Placement: the persistent state and the scratch in separate regions (say, the scratch in
+  /// tightly coupled RAM), of at least persistentBytes() and scratchBytes().
+  Status init(const RobotConfig& config, void* persistent, std::size_t persistent_bytes, void* scratch,
+              std::size_t scratch_bytes);
 
   // --- measurements in (LocalMap's contract: see local/local_map.hpp)
   Result<local::PoseIndex> addPose(const geometry::Pose2& odometry, const Mat3& information);
@@ -94,15 +121,18 @@ class Robot {
   const comms::Protocol& protocol() const { return protocol_; }
   std::uint16_t id() const { return config_.robot_id; }
   std::size_t bytesUsed() const { return bytes_used_; }
+  /// The largest live scratch use of any phase so far (<= scratchBytes()).
+  std::size_t scratchHighWater() const { return scratch_.highWater(); }
   /// The last init() succeeded.
   bool initialized() const { return initialized_; }
 
  private:
-  Status layOut(Arena& arena, const RobotConfig& config);
+  Status layOut(Arena& arena, const RobotConfig& config, const RobotFootprint& f);
   static bool validateBlob(void* context, std::uint16_t robot, std::uint32_t sequence, std::uint64_t timestamp,
                            Span<const std::uint8_t> blob);
 
   RobotConfig config_;
+  Scratch scratch_;
   local::LocalMap local_;
   comms::Protocol protocol_;
   neighborhood::NeighborhoodMap neighborhood_;

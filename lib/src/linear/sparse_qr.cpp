@@ -13,7 +13,7 @@ namespace {
 constexpr std::uint32_t kContributionBit = 0x80000000u;
 constexpr std::size_t kBlockAlign = 16;
 
-std::size_t alignUp(std::size_t x, std::size_t a) { return (x + a - 1) & ~(a - 1); }
+constexpr std::uint64_t alignUp(std::uint64_t x, std::uint64_t a) { return (x + a - 1) & ~(a - 1); }
 
 // A row block of the stack: what an original factor and a pending contribution have in common.
 struct RowBlock {
@@ -29,23 +29,10 @@ struct RowBlock {
 }  // namespace
 
 // A block: its keys, each row's leading column, then its rows.
-std::size_t SparseQr::blockBytes(std::uint32_t num_keys, std::uint32_t rows, std::uint32_t cols) {
-  return alignUp(sizeof(VarIndex) * num_keys, kBlockAlign) + alignUp(sizeof(std::uint32_t) * rows, kBlockAlign) +
-         alignUp(sizeof(Scalar) * static_cast<std::size_t>(rows) * (cols + 1), kBlockAlign);
-}
-
-std::size_t SparseQr::denseWorkspaceBound(std::uint32_t total_dim, std::uint32_t max_factor_rows) {
-  const std::size_t n = total_dim;
-  const std::size_t s = sizeof(Scalar);
-  // Conditionals of a dense R: n(n+1)/2 + n scalars and at most n keys each; live pending factors
-  // of the same size again; the stack of one step with one factor's rows of headroom above the
-  // n rows a compression leaves; the step's own outputs; alignment slack for every block.
-  const std::size_t conditionals = s * (n * (n + 1) / 2 + n) + sizeof(VarIndex) * n * n;
-  const std::size_t pending = conditionals;
-  const std::size_t stack = s * (n + 1) * (2 * n + 1 + max_factor_rows);
-  const std::size_t outputs = 2 * (s * (n + 1) * (n + 1) + sizeof(VarIndex) * n);
-  const std::size_t column_scales = s * n + kBlockAlign;
-  return column_scales + conditionals + pending + stack + outputs + 4 * kBlockAlign * (n + 2);
+std::uint64_t SparseQr::blockBytes(std::uint32_t num_keys, std::uint32_t rows, std::uint32_t cols) {
+  return alignUp(std::uint64_t(sizeof(VarIndex)) * num_keys, kBlockAlign) +
+         alignUp(std::uint64_t(sizeof(std::uint32_t)) * rows, kBlockAlign) +
+         alignUp(std::uint64_t(sizeof(Scalar)) * rows * (std::uint64_t(cols) + 1), kBlockAlign);
 }
 
 std::size_t SparseQr::requiredBytes(const SparseQrCapacity& capacity) {
@@ -69,7 +56,9 @@ Status SparseQr::init(Arena& arena, const SparseQrCapacity& capacity) {
   if (arena.counting()) return Status::kOk;
   if (arena.failed()) return Status::kOutOfMemory;
   capacity_ = capacity;
-  workspace_bytes_ = capacity.workspace_bytes;
+  // Whole blocks only: every offset and size in the workspace is a multiple of kBlockAlign, which
+  // makes the live accounting below exact (the counting mode and the real run agree to the byte).
+  workspace_bytes_ = capacity.workspace_bytes & ~(kBlockAlign - 1);
   high_water_ = 0;
   return Status::kOk;
 }
@@ -102,23 +91,79 @@ void SparseQr::compact() {
   bottom_ = write;
 }
 
+// A block is accounted (live_bytes_) at its full size; it occupies that much of the workspace,
+// or in the counting mode only its keys.
 Status SparseQr::allocateBlock(std::uint32_t num_keys, std::uint32_t rows, std::uint32_t cols,
                                std::size_t reserved_top, Block* out) {
-  const std::size_t bytes = blockBytes(num_keys, rows, cols);
-  if (bytes > workspace_bytes_ - reserved_top - bottom_) return Status::kOutOfMemory;
+  const std::uint64_t full = blockBytes(num_keys, rows, cols);
+  const std::uint64_t bytes = symbolic_ ? alignUp(std::uint64_t(sizeof(VarIndex)) * num_keys, kBlockAlign) : full;
+  if (bytes > workspace_bytes_ - reserved_top - bottom_) {
+    if (!symbolic_) return Status::kOutOfMemory;
+    compact();  // the count stores keys only: room for them is the count's own concern
+    if (bytes > workspace_bytes_ - reserved_top - bottom_) return Status::kOutOfMemory;
+  }
   out->offset = bottom_;
-  out->bytes = bytes;
+  out->bytes = static_cast<std::size_t>(bytes);
   out->num_keys = num_keys;
   out->rows = rows;
   out->cols = cols;
   out->alive = 1;
   bottom_ += bytes;
+  live_bytes_ += full;
   return Status::kOk;
+}
+
+void SparseQr::release(Block& block) {
+  if (!block.alive) return;
+  block.alive = 0;
+  live_bytes_ -= blockBytes(block.num_keys, block.rows, block.cols);
 }
 
 Status SparseQr::factorize(const LinearSystem& system, const Ordering& ordering, const Scalar* damping,
                            const Scalar* column_squares) {
+  return eliminate(system, ordering, damping != nullptr, damping, column_squares, /*symbolic=*/false);
+}
+
+Status SparseQr::countWorkspace(const LinearSystem& system, const Ordering& ordering, bool damped,
+                                std::size_t* bytes) {
+  if (bytes == nullptr) return Status::kInvalidArgument;
+  *bytes = 0;
+  const std::size_t high_water = high_water_;
+  const Status status = eliminate(system, ordering, damped, nullptr, nullptr, /*symbolic=*/true);
+  *bytes = count_peak_ > static_cast<std::size_t>(-1) ? static_cast<std::size_t>(-1) : static_cast<std::size_t>(count_peak_);
+  high_water_ = high_water;  // a count is not a use
+  return status;
+}
+
+std::uint64_t SparseQr::stackBytes(std::uint32_t rows, std::uint32_t columns) {
+  const std::uint64_t width = std::uint64_t(columns) + 1;
+  // Per row: its scalars and its leading column; per column: the staircase, the pivot row, the
+  // column map and the kernel's work vector.
+  const std::uint64_t row_bytes = sizeof(Scalar) * width + sizeof(int);
+  // (The fixed part is aligned on its own so that the rows that fit a given room are exactly
+  // (room - stackBytes(0, n)) / row_bytes: factorize() relies on it to fit a counted peak.)
+  const std::uint64_t fixed_bytes = alignUp((3 * sizeof(int) + sizeof(Scalar)) * width + 3 * kBlockAlign, kBlockAlign);
+  return alignUp(row_bytes * rows + fixed_bytes, kBlockAlign);
+}
+
+std::uint64_t SparseQr::columnScaleBytes(std::uint32_t total_dim) {
+  return alignUp(std::uint64_t(sizeof(Scalar)) * total_dim, kBlockAlign);
+}
+
+std::uint64_t SparseQr::conditionalBytes(std::uint32_t num_keys, std::uint32_t rows, std::uint32_t cols) {
+  return blockBytes(num_keys, rows, cols);
+}
+
+// The one elimination loop. Numeric: factorize. Symbolic (the counting mode): the same steps on
+// the structure only; every block is accounted at its full size but stores only its keys (what
+// later separators are read from), no stack is built and nothing is triangularized. The sizes of
+// every block and stack depend only on the structure (a pending factor always gets the
+// structural number of rows, zero rows standing in for pivots the numbers did not produce), so
+// the symbolic peak is the live peak of the numeric run, to the byte.
+Status SparseQr::eliminate(const LinearSystem& system, const Ordering& ordering, bool damped, const Scalar* damping,
+                           const Scalar* column_squares, bool symbolic) {
   factorized_ = false;
+  count_peak_ = 0;
   if (workspace_ == nullptr) return Status::kNotInitialized;
   const std::uint32_t nv = system.numVariables();
   const std::uint32_t nf = system.numFactors();
@@ -126,21 +171,25 @@ Status SparseQr::factorize(const LinearSystem& system, const Ordering& ordering,
   if (ordering.size() != nv) return Status::kInvalidArgument;
   system_ = &system;
   ordering_ = &ordering;
+  symbolic_ = symbolic;
   residual_ = 0;
+  live_bytes_ = 0;
   // The first bytes of the workspace hold each unknown's column norm in the whole system (damping
   // included): the scale a pivot is judged against. A column of the current stack is no measure:
   // after earlier eliminations it can be pure rounding noise of a dependent column.
-  const std::size_t norm_bytes = alignUp(sizeof(Scalar) * system.totalDim(), kBlockAlign);
+  const std::size_t norm_bytes = static_cast<std::size_t>(columnScaleBytes(system.totalDim()));
   if (norm_bytes > workspace_bytes_) return Status::kOutOfMemory;
   column_scale_ = reinterpret_cast<Scalar*>(workspace_);
-  if (column_squares != nullptr) {
-    for (std::uint32_t i = 0; i < system.totalDim(); ++i) column_scale_[i] = column_squares[i];
-  } else {
-    system.columnSquaredNorms(column_scale_);
+  if (!symbolic) {
+    if (column_squares != nullptr) {
+      for (std::uint32_t i = 0; i < system.totalDim(); ++i) column_scale_[i] = column_squares[i];
+    } else {
+      system.columnSquaredNorms(column_scale_);
+    }
+    if (damping != nullptr)
+      for (std::uint32_t i = 0; i < system.totalDim(); ++i) column_scale_[i] += damping[i] * damping[i];
+    for (std::uint32_t i = 0; i < system.totalDim(); ++i) column_scale_[i] = std::sqrt(column_scale_[i]);
   }
-  if (damping != nullptr)
-    for (std::uint32_t i = 0; i < system.totalDim(); ++i) column_scale_[i] += damping[i] * damping[i];
-  for (std::uint32_t i = 0; i < system.totalDim(); ++i) column_scale_[i] = std::sqrt(column_scale_[i]);
   blocks_base_ = norm_bytes;
   bottom_ = blocks_base_;
   num_created_ = 0;
@@ -166,7 +215,8 @@ Status SparseQr::factorize(const LinearSystem& system, const Ordering& ordering,
       return RowBlock{view.keys, view.num_keys, view.rows, view.cols, view.data, nullptr};
     }
     const Block& b = contributions_[ref - first_contribution];
-    return RowBlock{blockKeys(b), b.num_keys, b.rows, b.cols, blockData(b), blockLeads(b)};
+    return RowBlock{blockKeys(b), b.num_keys, b.rows, b.cols, symbolic ? nullptr : blockData(b),
+                    symbolic ? nullptr : blockLeads(b)};
   };
 
   for (std::uint32_t step = 0; step < nv; ++step) {
@@ -175,7 +225,7 @@ Status SparseQr::factorize(const LinearSystem& system, const Ordering& ordering,
 
     // 1. The separator: every other variable of the factors v owns, in elimination order.
     std::uint32_t ns = 0;
-    std::uint32_t rows_total = damping != nullptr ? dv : 0;
+    std::uint32_t rows_total = damped ? dv : 0;
     std::uint32_t max_block_rows = 0;
     column_[v] = 0;
     for (std::int32_t ref = head_[v]; ref != -1; ref = next_[ref]) {
@@ -213,148 +263,170 @@ Status SparseQr::factorize(const LinearSystem& system, const Ordering& ordering,
     const std::uint32_t width = n + 1;
 
     // 2. Room: the step's outputs are reserved, the stack takes what is left at the top. When the
-    //    stack cannot hold every row at once it is compressed (triangularized) as it fills.
+    //    stack cannot hold every row at once it is compressed (triangularized) as it fills. The
+    //    pending factor passed on has the structural row count, min(rows, columns) - dv.
     const std::uint32_t out_rows = (rows_total < n ? rows_total : n) - dv;
-    const std::size_t reserved_out = blockBytes(1 + ns, dv, n) + blockBytes(ns, out_rows, n - dv);
-    // Per row: its scalars and its leading column; per column: the staircase, the pivot row and
-    // the kernel's work vector.
-    const std::size_t row_bytes = sizeof(Scalar) * width + sizeof(int);
-    const std::size_t fixed_bytes = (3 * sizeof(int) + sizeof(Scalar)) * width + 3 * kBlockAlign;
-    const std::uint32_t min_rows = (n + max_block_rows + dv < rows_total) ? n + max_block_rows + dv : rows_total;
-    auto availableRows = [&]() -> std::size_t {
-      const std::size_t used = bottom_ + reserved_out + fixed_bytes;
-      return used >= workspace_bytes_ ? 0 : (workspace_bytes_ - used) / row_bytes;
-    };
-    if (availableRows() < rows_total) compact();
-    std::size_t cap = availableRows();
-    if (cap < min_rows) {
+    const std::uint64_t reserved_out64 = blockBytes(1 + ns, dv, n) + (out_rows > 0 ? blockBytes(ns, out_rows, n - dv) : 0);
+    if (symbolic) {
+      // What the numeric step holds alive at its peak: the column scales, every live block (the
+      // ones this step consumes included), its reserved outputs and the whole staircase stack.
+      const std::uint64_t live = norm_bytes + live_bytes_ + reserved_out64 + stackBytes(rows_total, n);
+      if (live > count_peak_) count_peak_ = live;
+    } else if (reserved_out64 > workspace_bytes_) {
       clearColumns();
       return Status::kOutOfMemory;
     }
-    const std::uint32_t stack_rows = cap < rows_total ? static_cast<std::uint32_t>(cap) : rows_total;
-    const std::size_t stack_bytes = row_bytes * stack_rows + fixed_bytes;
-    const std::size_t stack_offset = (workspace_bytes_ - stack_bytes) & ~(kBlockAlign - 1);
-    // M is row-major, `width` scalars per row: rows come in and conditionals go out contiguously.
-    Scalar* M = reinterpret_cast<Scalar*>(workspace_ + stack_offset);
-    Scalar* work = M + static_cast<std::size_t>(stack_rows) * width;
-    int* lead = reinterpret_cast<int*>(work + width);
-    int* row_end = lead + stack_rows;
-    int* pivot_of_column = row_end + width;
-    int* column_map = pivot_of_column + width;  // the current block's columns -> stack columns
-    bool block_is_contiguous = false;           // ... and whether they are consecutive there
-    for (std::size_t i = 0; i < static_cast<std::size_t>(stack_rows) * width; ++i) M[i] = 0;
-    const std::size_t in_use = bottom_ + reserved_out + (workspace_bytes_ - stack_offset);
-    if (in_use > high_water_) high_water_ = in_use;
+    const std::size_t reserved_out = static_cast<std::size_t>(reserved_out64);
+    Scalar* M = nullptr;
+    Scalar* work = nullptr;
+    int* lead = nullptr;
+    int* row_end = nullptr;
+    int* pivot_of_column = nullptr;
+    int* column_map = nullptr;       // the current block's columns -> stack columns
+    bool block_is_contiguous = false;  // ... and whether they are consecutive there
+    std::size_t stack_offset = workspace_bytes_;
+    std::uint32_t stack_rows = rows_total;
+    if (!symbolic) {
+      const std::size_t row_bytes = sizeof(Scalar) * width + sizeof(int);
+      const std::size_t fixed_bytes = static_cast<std::size_t>(stackBytes(0, n));
+      const std::uint32_t min_rows = (n + max_block_rows + dv < rows_total) ? n + max_block_rows + dv : rows_total;
+      auto availableRows = [&]() -> std::size_t {
+        const std::size_t used = bottom_ + reserved_out + fixed_bytes;
+        return used >= workspace_bytes_ ? 0 : (workspace_bytes_ - used) / row_bytes;
+      };
+      if (availableRows() < rows_total) compact();
+      const std::size_t cap = availableRows();
+      if (cap < min_rows) {
+        clearColumns();
+        return Status::kOutOfMemory;
+      }
+      stack_rows = cap < rows_total ? static_cast<std::uint32_t>(cap) : rows_total;
+      stack_offset = workspace_bytes_ - static_cast<std::size_t>(stackBytes(stack_rows, n));
+      // M is row-major, `width` scalars per row: rows come in and conditionals go out contiguously.
+      M = reinterpret_cast<Scalar*>(workspace_ + stack_offset);
+      work = M + static_cast<std::size_t>(stack_rows) * width;
+      lead = reinterpret_cast<int*>(work + width);
+      row_end = lead + stack_rows;
+      pivot_of_column = row_end + width;
+      column_map = pivot_of_column + width;
+      for (std::size_t i = 0; i < static_cast<std::size_t>(stack_rows) * width; ++i) M[i] = 0;
+      const std::size_t live = static_cast<std::size_t>(norm_bytes + live_bytes_ + reserved_out + (workspace_bytes_ - stack_offset));
+      if (live > high_water_) high_water_ = live;
+    }
 
     // 3. Stack the rows. When they all fit they are stacked as a staircase (sorted by leading
     //    column, a counting sort), so that each reflection spans only the rows nonzero in its
     //    column: stacking an already triangular block then costs little to re-triangularize.
-    const bool staircase = stack_rows == rows_total;
-    std::uint32_t filled = 0;
-    auto rhsOf = [&](std::uint32_t row) -> Scalar& { return M[static_cast<std::size_t>(row) * width + n]; };
-    auto compress = [&]() {
-      // Rows without a pivot are zero but for the right-hand side: their squares are residual.
-      const std::uint32_t pivots = static_cast<std::uint32_t>(householderTriangularize(
-          M, static_cast<int>(filled), static_cast<int>(width), static_cast<int>(width), static_cast<int>(n), nullptr,
-          nullptr, work));
-      for (std::uint32_t i = pivots; i < filled; ++i) {
-        residual_ += rhsOf(i) * rhsOf(i);
-        rhsOf(i) = 0;
-      }
-      filled = pivots;
-    };
-    // Visits every row to stack: the damping rows, then each block's rows (with column_map set
-    // to where the block's columns go in the stack).
-    auto forEachRow = [&](auto&& visit) {
-      if (damping != nullptr)
-        for (std::uint32_t j = 0; j < dv; ++j) visit(nullptr, j);
-      for (std::int32_t ref = head_[v]; ref != -1; ref = next_[ref]) {
-        const RowBlock block = rowBlock(ref);
-        for (std::uint32_t k = 0, fc = 0; k < block.num_keys; ++k) {
-          const std::uint32_t d = system.dim(block.keys[k]);
-          for (std::uint32_t j = 0; j < d; ++j) column_map[fc + j] = column_[block.keys[k]] + static_cast<int>(j);
-          fc += d;
+    std::uint32_t rows_after = dv + out_rows;
+    if (!symbolic) {
+      const bool staircase = stack_rows == rows_total;
+      std::uint32_t filled = 0;
+      auto rhsOf = [&](std::uint32_t row) -> Scalar& { return M[static_cast<std::size_t>(row) * width + n]; };
+      auto compress = [&]() {
+        // Rows without a pivot are zero but for the right-hand side: their squares are residual.
+        const std::uint32_t pivots = static_cast<std::uint32_t>(householderTriangularize(
+            M, static_cast<int>(filled), static_cast<int>(width), static_cast<int>(width), static_cast<int>(n),
+            nullptr, nullptr, work));
+        for (std::uint32_t i = pivots; i < filled; ++i) {
+          residual_ += rhsOf(i) * rhsOf(i);
+          rhsOf(i) = 0;
         }
-        block_is_contiguous = true;
-        for (std::uint32_t c = 1; c < block.cols && block_is_contiguous; ++c)
-          block_is_contiguous = column_map[c] == column_map[c - 1] + 1;
-        for (std::uint32_t r = 0; r < block.rows; ++r) visit(&block, r);
+        filled = pivots;
+      };
+      // Visits every row to stack: the damping rows, then each block's rows (with column_map set
+      // to where the block's columns go in the stack).
+      auto forEachRow = [&](auto&& visit) {
+        if (damped)
+          for (std::uint32_t j = 0; j < dv; ++j) visit(nullptr, j);
+        for (std::int32_t ref = head_[v]; ref != -1; ref = next_[ref]) {
+          const RowBlock block = rowBlock(ref);
+          for (std::uint32_t k = 0, fc = 0; k < block.num_keys; ++k) {
+            const std::uint32_t d = system.dim(block.keys[k]);
+            for (std::uint32_t j = 0; j < d; ++j) column_map[fc + j] = column_[block.keys[k]] + static_cast<int>(j);
+            fc += d;
+          }
+          block_is_contiguous = true;
+          for (std::uint32_t c = 1; c < block.cols && block_is_contiguous; ++c)
+            block_is_contiguous = column_map[c] == column_map[c - 1] + 1;
+          for (std::uint32_t r = 0; r < block.rows; ++r) visit(&block, r);
+        }
+      };
+      // A row's leading column. An original factor's rows are taken as dense over their keys, so
+      // they lead at the first column of their first key in the stack (a zero there only costs a
+      // little work); a pending factor knows where each of its rows starts (its zero rows at n).
+      auto leadingColumn = [&](const RowBlock* block, std::uint32_t r) -> int {
+        if (block == nullptr) return static_cast<int>(r);
+        if (block->leads != nullptr)
+          return block->leads[r] < block->cols ? column_map[block->leads[r]] : static_cast<int>(n);
+        int best = static_cast<int>(n);
+        for (std::uint32_t k = 0; k < block->num_keys; ++k)
+          if (column_[block->keys[k]] < best) best = column_[block->keys[k]];
+        return best;
+      };
+      auto placeRow = [&](const RowBlock* block, std::uint32_t r, std::uint32_t dest) {
+        Scalar* dst = M + static_cast<std::size_t>(dest) * width;
+        if (block == nullptr) {
+          dst[r] = damping[system.offset(v) + r];
+          return;
+        }
+        const Scalar* row = block->data + static_cast<std::size_t>(r) * (block->cols + 1);
+        // A pending factor's row is zero before its lead (and the stack is zeroed already); when
+        // its columns land side by side in the stack, the row is one contiguous copy.
+        const std::uint32_t first = block->leads != nullptr ? block->leads[r] : 0;
+        if (first < block->cols) {
+          if (block_is_contiguous) {
+            std::memcpy(dst + column_map[first], row + first, sizeof(Scalar) * (block->cols - first));
+          } else {
+            for (std::uint32_t c = first; c < block->cols; ++c) dst[column_map[c]] = row[c];
+          }
+        }
+        dst[n] = row[block->cols];
+      };
+      if (staircase) {
+        for (std::uint32_t c = 0; c < width; ++c) row_end[c] = 0;
+        std::uint32_t src = 0;
+        forEachRow([&](const RowBlock* block, std::uint32_t r) {
+          lead[src] = leadingColumn(block, r);
+          ++row_end[lead[src]];
+          ++src;
+        });
+        // Exclusive prefix sums are the first destination of each leading column; after placing,
+        // row_end[c] has become the number of rows with leading column <= c.
+        for (std::uint32_t c = 0, total = 0; c < width; ++c) {
+          const std::uint32_t count = static_cast<std::uint32_t>(row_end[c]);
+          row_end[c] = static_cast<int>(total);
+          total += count;
+        }
+        src = 0;
+        forEachRow([&](const RowBlock* block, std::uint32_t r) {
+          placeRow(block, r, static_cast<std::uint32_t>(row_end[lead[src++]]++));
+        });
+        filled = rows_total;
+      } else {
+        forEachRow([&](const RowBlock* block, std::uint32_t r) {
+          if (filled == stack_rows) compress();
+          placeRow(block, r, filled++);
+        });
       }
-    };
-    // A row's leading column. An original factor's rows are taken as dense over their keys, so
-    // they lead at the first column of their first key in the stack (a zero there only costs a
-    // little work); a pending factor knows where each of its rows starts.
-    auto leadingColumn = [&](const RowBlock* block, std::uint32_t r) -> int {
-      if (block == nullptr) return static_cast<int>(r);
-      if (block->leads != nullptr) return block->leads[r] < block->cols ? column_map[block->leads[r]] : static_cast<int>(n);
-      int best = static_cast<int>(n);
-      for (std::uint32_t k = 0; k < block->num_keys; ++k)
-        if (column_[block->keys[k]] < best) best = column_[block->keys[k]];
-      return best;
-    };
-    auto placeRow = [&](const RowBlock* block, std::uint32_t r, std::uint32_t dest) {
-      Scalar* dst = M + static_cast<std::size_t>(dest) * width;
-      if (block == nullptr) {
-        dst[r] = damping[system.offset(v) + r];
-        return;
-      }
-      const Scalar* row = block->data + static_cast<std::size_t>(r) * (block->cols + 1);
-      // A pending factor's row is zero before its lead (and the stack is zeroed already); when
-      // its columns land side by side in the stack, the row is one contiguous copy.
-      const std::uint32_t first = block->leads != nullptr ? block->leads[r] : 0;
-      if (first < block->cols) {
-        if (block_is_contiguous) {
-          std::memcpy(dst + column_map[first], row + first, sizeof(Scalar) * (block->cols - first));
-        } else {
-          for (std::uint32_t c = first; c < block->cols; ++c) dst[column_map[c]] = row[c];
+
+      // 4. Eliminate every variable column: the frontal ones give the conditional, the separator
+      //    ones leave a triangular factor of at most n - dv rows to pass on (the staircase keeps
+      //    that cheap when the rows were triangular already). Rows without a pivot are residual.
+      rows_after = static_cast<std::uint32_t>(householderTriangularize(
+          M, static_cast<int>(filled), static_cast<int>(width), static_cast<int>(width), static_cast<int>(n),
+          staircase ? row_end : nullptr, pivot_of_column, work));
+      for (std::uint32_t i = rows_after; i < filled; ++i) residual_ += rhsOf(i) * rhsOf(i);
+      for (std::uint32_t j = 0; j < dv; ++j) {
+        const Scalar diag = std::abs(M[static_cast<std::size_t>(j) * width + j]);
+        const Scalar scale = column_scale_[system.offset(v) + j];
+        if (pivot_of_column[j] != static_cast<int>(j) || !(diag > Scalar(1e3) * kEpsilon * scale) || !isFinite(diag)) {
+          clearColumns();
+          return Status::kSingular;
         }
       }
-      dst[n] = row[block->cols];
-    };
-    if (staircase) {
-      for (std::uint32_t c = 0; c < width; ++c) row_end[c] = 0;
-      std::uint32_t src = 0;
-      forEachRow([&](const RowBlock* block, std::uint32_t r) {
-        lead[src] = leadingColumn(block, r);
-        ++row_end[lead[src]];
-        ++src;
-      });
-      // Exclusive prefix sums are the first destination of each leading column; after placing,
-      // row_end[c] has become the number of rows with leading column <= c.
-      for (std::uint32_t c = 0, total = 0; c < width; ++c) {
-        const std::uint32_t count = static_cast<std::uint32_t>(row_end[c]);
-        row_end[c] = static_cast<int>(total);
-        total += count;
-      }
-      src = 0;
-      forEachRow([&](const RowBlock* block, std::uint32_t r) {
-        placeRow(block, r, static_cast<std::uint32_t>(row_end[lead[src++]]++));
-      });
-      filled = rows_total;
-    } else {
-      forEachRow([&](const RowBlock* block, std::uint32_t r) {
-        if (filled == stack_rows) compress();
-        placeRow(block, r, filled++);
-      });
     }
     for (std::int32_t ref = head_[v]; ref != -1; ref = next_[ref])
-      if (ref >= first_contribution) contributions_[ref - first_contribution].alive = 0;
-
-    // 4. Eliminate every variable column: the frontal ones give the conditional, the separator
-    //    ones leave a triangular factor of at most n - dv rows to pass on (the staircase keeps
-    //    that cheap when the rows were triangular already). Rows without a pivot are residual.
-    const std::uint32_t rows_after = static_cast<std::uint32_t>(householderTriangularize(
-        M, static_cast<int>(filled), static_cast<int>(width), static_cast<int>(width), static_cast<int>(n),
-        staircase ? row_end : nullptr, pivot_of_column, work));
-    for (std::uint32_t i = rows_after; i < filled; ++i) residual_ += rhsOf(i) * rhsOf(i);
-    for (std::uint32_t j = 0; j < dv; ++j) {
-      const Scalar diag = std::abs(M[static_cast<std::size_t>(j) * width + j]);
-      const Scalar scale = column_scale_[system.offset(v) + j];
-      if (pivot_of_column[j] != static_cast<int>(j) || !(diag > Scalar(1e3) * kEpsilon * scale) || !isFinite(diag)) {
-        clearColumns();
-        return Status::kSingular;
-      }
-    }
+      if (ref >= first_contribution) release(contributions_[ref - first_contribution]);
 
     // 5. Keep the conditional (rows 0..dv-1), row-major.
     Block& cond = conditionals_[v];
@@ -368,42 +440,45 @@ Status SparseQr::factorize(const LinearSystem& system, const Ordering& ordering,
       VarIndex* keys = const_cast<VarIndex*>(blockKeys(cond));
       keys[0] = v;
       for (std::uint32_t i = 0; i < ns; ++i) keys[1 + i] = separator_[i];
-      Scalar* data = blockData(cond);
-      std::memcpy(data, M, sizeof(Scalar) * dv * width);
+      if (!symbolic) std::memcpy(blockData(cond), M, sizeof(Scalar) * dv * width);
     }
 
-    // 6. The rows below become a factor on the separator, or residual if there is none.
-    if (rows_after > dv) {
-      if (ns == 0) {
-        for (std::uint32_t i = dv; i < rows_after; ++i) residual_ += rhsOf(i) * rhsOf(i);
-      } else {
-        const std::uint32_t c_idx = num_contributions_++;
-        Block& contrib = contributions_[c_idx];
-        status = allocateBlock(ns, rows_after - dv, n - dv, workspace_bytes_ - stack_offset, &contrib);
-        if (status != Status::kOk) {
-          clearColumns();
-          return status;
-        }
-        creation_[num_created_++] = kContributionBit | c_idx;
-        VarIndex* keys = const_cast<VarIndex*>(blockKeys(contrib));
-        for (std::uint32_t i = 0; i < ns; ++i) keys[i] = separator_[i];
+    // 6. The rows below become a factor on the separator: the pivot rows found, then zero rows up
+    //    to the structural count (rank the numbers did not have).
+    if (out_rows > 0) {
+      const std::uint32_t c_idx = num_contributions_++;
+      Block& contrib = contributions_[c_idx];
+      status = allocateBlock(ns, out_rows, n - dv, workspace_bytes_ - stack_offset, &contrib);
+      if (status != Status::kOk) {
+        clearColumns();
+        return status;
+      }
+      creation_[num_created_++] = kContributionBit | c_idx;
+      VarIndex* keys = const_cast<VarIndex*>(blockKeys(contrib));
+      for (std::uint32_t i = 0; i < ns; ++i) keys[i] = separator_[i];
+      if (!symbolic) {
+        const std::uint32_t found = rows_after - dv;
+        const std::uint32_t cw = n - dv + 1;
         // Row r of the factor is the pivot row of some column: that column is where it starts.
         std::uint32_t* leads = blockLeads(contrib);
+        for (std::uint32_t r = found; r < out_rows; ++r) leads[r] = n - dv;
         for (std::uint32_t c = dv; c < n; ++c)
           if (pivot_of_column[c] >= static_cast<int>(dv)) leads[pivot_of_column[c] - static_cast<int>(dv)] = c - dv;
         Scalar* data = blockData(contrib);
-        const std::uint32_t cw = n - dv + 1;
-        for (std::uint32_t r = 0; r < contrib.rows; ++r)
+        for (std::uint32_t r = 0; r < found; ++r)
           std::memcpy(data + static_cast<std::size_t>(r) * cw, M + static_cast<std::size_t>(dv + r) * width + dv,
                       sizeof(Scalar) * cw);
-        const VarIndex owner = separator_[0];
-        const std::int32_t ref = first_contribution + static_cast<std::int32_t>(c_idx);
-        next_[ref] = head_[owner];
-        head_[owner] = ref;
+        for (std::size_t i = static_cast<std::size_t>(found) * cw; i < static_cast<std::size_t>(out_rows) * cw; ++i)
+          data[i] = 0;
       }
+      const VarIndex owner = separator_[0];
+      const std::int32_t ref = first_contribution + static_cast<std::int32_t>(c_idx);
+      next_[ref] = head_[owner];
+      head_[owner] = ref;
     }
     clearColumns();
   }
+  if (symbolic) return Status::kOk;  // the structure is counted; nothing was factorized
   factorized_ = true;
   return Status::kOk;
 }

@@ -22,28 +22,95 @@ std::uint32_t priorLandmarks(const Config& c) {
 
 std::uint32_t priorDim(const Config& c) { return 3 + 2 * priorLandmarks(c); }
 
+// Poses and landmarks fit 32-bit indices and every buffer a 32-bit size_t (checked in 64 bits).
+bool validConfig(const Config& c) {
+  if (c.max_poses == 0 || c.max_landmarks > 0xFFFEu) return false;
+  if (c.sliding_window && c.max_poses < 2) return false;  // nothing to slide to
+  if (std::uint64_t(c.max_poses) + c.max_landmarks > 0x7FFFFFFFu) return false;
+  if (std::uint64_t(c.max_measurements) * 2 + 2ull * c.max_poses + 1 + c.max_landmarks > 0xFFFFFFFFu) return false;
+  return true;
+}
+
 // The window's factors (anchor, odometry, measurements) and, with a sliding window, the prior.
 // The marginalization system (the factors on the oldest pose) is a subset of these, so it fits.
-linear::LinearSystemCapacity systemCapacity(const Config& c) {
+// Scalars in 64 bits: the caller checks they fit a size_t.
+linear::LinearSystemCapacity systemCapacity(const Config& c, std::uint64_t* scalars) {
   linear::LinearSystemCapacity cap;
   const std::uint32_t odometry = c.max_poses > 0 ? c.max_poses - 1 : 0;
   cap.max_variables = c.max_poses + c.max_landmarks;
   cap.max_factors = 1 + odometry + c.max_measurements;
   cap.max_keys = 1 + 2 * odometry + 2 * c.max_measurements;
-  cap.max_scalars = 3 * 4 + static_cast<std::size_t>(odometry) * 3 * 7 + static_cast<std::size_t>(c.max_measurements) * 2 * 6;
+  std::uint64_t n_scalars = 3 * 4 + std::uint64_t(odometry) * 3 * 7 + std::uint64_t(c.max_measurements) * 2 * 6;
   if (c.sliding_window) {
-    const std::size_t n = priorDim(c);
+    const std::uint64_t n = priorDim(c);
     cap.max_factors += 1;
     cap.max_keys += 1 + priorLandmarks(c);
-    cap.max_scalars += n * (n + 1);
+    n_scalars += n * (n + 1);
   }
+  *scalars = n_scalars;
+  cap.max_scalars = static_cast<std::size_t>(n_scalars);
   return cap;
 }
 
 std::uint32_t totalDim(const Config& c) { return 3 * c.max_poses + 2 * c.max_landmarks; }
 
-// The tallest factor: 3 rows (anchor, odometry) or the prior's.
-std::uint32_t maxFactorRows(const Config& c) { return c.sliding_window && priorDim(c) > 3 ? priorDim(c) : 3; }
+std::uint64_t maxU64(std::uint64_t a, std::uint64_t b) { return a > b ? a : b; }
+std::uint64_t minU64(std::uint64_t a, std::uint64_t b) { return a < b ? a : b; }
+
+// The workspace the chain ordering (poses in window order, then every landmark) needs at most,
+// for any mission within the capacities, damped or not (docs/memory.md derives it). Every quantity
+// is an upper bound of its counterpart in SparseQr's own accounting at the same step, so the
+// real live peak never exceeds the sum: the same formulas, on the largest structure.
+//   pose steps: separator <= {next pose} + all L landmarks (a pose's pending factor carries every
+//     landmark seen before it, and owns its own measurements, odometry and the prior); rows <=
+//     damping + the incoming pending factor + odometry + its measurements + the prior or anchor;
+//     the stack holds them all, or (if more) the least a compressing stack needs: the front, the
+//     tallest block and the damping rows.
+//   landmark steps: the k-th eliminated has at most L-1-k landmarks left in its separator, and
+//     its only rows are the incoming pending factor and the damping rows.
+// One pending factor is alive between steps (the chain passes each to the very next variable).
+std::uint64_t chainWorkspaceBound(const Config& c) {
+  const std::uint64_t L = c.max_landmarks;
+  const std::uint32_t Lu = c.max_landmarks;
+  const std::uint64_t per_pose = c.max_measurements_per_pose != 0 && c.max_measurements_per_pose < c.max_measurements
+                                     ? c.max_measurements_per_pose
+                                     : c.max_measurements;
+  const std::uint64_t first_rows = c.sliding_window ? maxU64(3, priorDim(c)) : 3;  // anchor or prior
+  const std::uint32_t n_pose = static_cast<std::uint32_t>(6 + 2 * L);  // pose, next pose, landmarks
+  const std::uint32_t pending_rows = n_pose - 3;
+  const std::uint64_t pose_cond = linear::SparseQr::conditionalBytes(2 + Lu, 3, n_pose);
+  const std::uint64_t pose_pending = linear::SparseQr::conditionalBytes(1 + Lu, pending_rows, pending_rows);
+  std::uint64_t peak = 0;
+  const std::uint64_t scales = linear::SparseQr::columnScaleBytes(totalDim(c));
+  for (int first = 1; first >= 0; --first) {  // pose 0 (no pending factor in, the prior) and the rest
+    const std::uint64_t in_rows = first ? 0 : pending_rows;
+    const std::uint64_t own = 3 + 2 * per_pose + (first ? first_rows : 0);
+    const std::uint64_t rows = 3 + in_rows + own;
+    const std::uint64_t tallest = maxU64(maxU64(in_rows, first ? first_rows : 3), 3);
+    const std::uint64_t stack_rows = minU64(rows, n_pose + tallest + 3);
+    const std::uint64_t poses_before = first ? 0 : std::uint64_t(c.max_poses) - 1;
+    const std::uint64_t live = scales + poses_before * pose_cond + (first ? 0 : pose_pending) + pose_cond +
+                               pose_pending + linear::SparseQr::stackBytes(static_cast<std::uint32_t>(stack_rows), n_pose);
+    peak = maxU64(peak, live);
+  }
+  // Landmark steps: the last pose's pending factor (at most 2L rows over the L landmarks) feeds
+  // the first; each passes at most as many rows as it has separator columns.
+  std::uint64_t conds = std::uint64_t(c.max_poses) * pose_cond;
+  std::uint64_t in_bytes = linear::SparseQr::conditionalBytes(Lu, static_cast<std::uint32_t>(2 * L), static_cast<std::uint32_t>(2 * L));
+  std::uint64_t in_rows = 2 * L;
+  for (std::uint32_t k = 0; k < Lu; ++k) {
+    const std::uint32_t n = 2 * (Lu - k);
+    const std::uint64_t rows = 2 + in_rows;
+    const std::uint32_t out_rows = static_cast<std::uint32_t>(minU64(rows, n) - 2);
+    const std::uint64_t cond = linear::SparseQr::conditionalBytes(Lu - k, 2, n);
+    const std::uint64_t out = out_rows > 0 ? linear::SparseQr::conditionalBytes(Lu - k - 1, out_rows, n - 2) : 0;
+    peak = maxU64(peak, scales + conds + in_bytes + cond + out + linear::SparseQr::stackBytes(static_cast<std::uint32_t>(rows), n));
+    conds += cond;
+    in_bytes = out;
+    in_rows = out_rows;
+  }
+  return peak;
+}
 
 // Copies the rows of a conditional R_v x_v + S x_S = d into a dense upper-triangular matrix:
 // `columnOf(key)` is the first column of a variable's block, `put(row, col, value)` and
@@ -83,13 +150,10 @@ class LocalProblem {
     setCandidate(delta);
     return map_.linearizeAt(system, map_.candidate_poses_, map_.candidate_landmarks_, cost);
   }
+  // A copy, not a swap of the two arrays: the candidate lives in the scratch, the estimate must not.
   void acceptCandidate() {
-    Pose2* p = map_.poses_;
-    map_.poses_ = map_.candidate_poses_;
-    map_.candidate_poses_ = p;
-    Point2* l = map_.landmarks_;
-    map_.landmarks_ = map_.candidate_landmarks_;
-    map_.candidate_landmarks_ = l;
+    for (std::uint32_t i = 0; i < map_.num_poses_; ++i) map_.poses_[i] = map_.candidate_poses_[i];
+    for (std::uint32_t k = 0; k < map_.num_landmarks_; ++k) map_.landmarks_[k] = map_.candidate_landmarks_[k];
   }
 
  private:
@@ -106,71 +170,132 @@ class LocalProblem {
   LocalMap& map_;
 };
 
-Status LocalMap::layOut(Arena& arena, const Config& config) {
+// Persistent state: the estimate, the measurements as measured, the variable bookkeeping and the
+// window's prior. Everything a solve needs besides lives in the scratch (layOutScratch).
+Status LocalMap::layOutPersistent(Arena& arena, const Config& config) {
   const std::uint32_t nv = config.max_poses + config.max_landmarks;
   poses_ = arena.allocate<Pose2>(config.max_poses);
-  candidate_poses_ = arena.allocate<Pose2>(config.max_poses);
   landmarks_ = arena.allocate<Point2>(config.max_landmarks);
-  candidate_landmarks_ = arena.allocate<Point2>(config.max_landmarks);
   landmark_ids_ = arena.allocate<LandmarkId>(config.max_landmarks);
   odometry_ = arena.allocate<factors::BetweenPose2>(config.max_poses);
   measurements_ = arena.allocate<Measurement>(config.max_measurements);
+  pose_measurements_ = arena.allocate<std::uint32_t>(config.max_poses);
   pose_variable_ = arena.allocate<std::uint32_t>(config.max_poses);
   landmark_variable_ = arena.allocate<std::uint32_t>(config.max_landmarks);
   variable_dims_ = arena.allocate<std::uint8_t>(nv);
-  landmark_flags_ = arena.allocate<std::uint8_t>(nv);
   variable_item_ = arena.allocate<std::uint32_t>(nv);
+  DDF_TRY(index_.init(arena, config.max_landmarks));
+  if (config.sliding_window) DDF_TRY(prior_.init(arena, priorLandmarks(config)));
+  if (!arena.counting() && arena.failed()) return Status::kOutOfMemory;
+  return Status::kOk;
+}
+
+// One phase's working memory (optimize, condense or marginalize; the three share one layout).
+// The solver workspace takes the rest of the region, at least the guaranteed bound.
+Status LocalMap::layOutScratch(Arena& arena, const Config& config) {
+  const std::uint32_t nv = config.max_poses + config.max_landmarks;
+  candidate_poses_ = arena.allocate<Pose2>(config.max_poses);
+  candidate_landmarks_ = arena.allocate<Point2>(config.max_landmarks);
+  landmark_flags_ = arena.allocate<std::uint8_t>(nv);
   slot_by_id_ = arena.allocate<std::uint32_t>(config.max_landmarks);
   landmark_rank_ = arena.allocate<std::uint32_t>(config.max_landmarks);
   order_scratch_ = arena.allocate<linear::VarIndex>(nv);
-  const linear::LinearSystemCapacity sys_cap = systemCapacity(config);
-  linear::SparseQrCapacity qr_cap;
-  qr_cap.max_variables = nv;
-  qr_cap.max_factors = sys_cap.max_factors;
-  qr_cap.workspace_bytes = config.solver_workspace_bytes != 0
-                               ? config.solver_workspace_bytes
-                               : linear::SparseQr::denseWorkspaceBound(totalDim(config), maxFactorRows(config));
-  DDF_TRY(index_.init(arena, config.max_landmarks));
+  std::uint64_t scalars = 0;
+  const linear::LinearSystemCapacity sys_cap = systemCapacity(config, &scalars);
+  if (scalars > static_cast<std::size_t>(-1) / sizeof(Scalar)) return Status::kInvalidArgument;
   DDF_TRY(system_.init(arena, sys_cap));
   DDF_TRY(ordering_.init(arena, nv));
   DDF_TRY(minimum_degree_.init(arena, nv));
-  DDF_TRY(solver_.init(arena, qr_cap));
   DDF_TRY(lm_workspace_.init(arena, totalDim(config)));
-  if (config.sliding_window) {  // after everything else: batch mode's layout is unchanged
+  if (config.sliding_window) {
     const std::uint32_t pl = priorLandmarks(config);
-    DDF_TRY(prior_.init(arena, pl));
     marg_slots_ = arena.allocate<std::uint32_t>(pl);
     marg_local_ = arena.allocate<std::uint32_t>(config.max_landmarks);
     marg_dims_ = arena.allocate<std::uint8_t>(2 + static_cast<std::size_t>(pl));
     prior_keys_ = arena.allocate<linear::VarIndex>(1 + static_cast<std::size_t>(pl));
   }
+  const std::uint64_t bound = config.solver_workspace_bytes != 0 ? config.solver_workspace_bytes : chainWorkspaceBound(config);
+  if (bound > static_cast<std::size_t>(-1)) return Status::kInvalidArgument;
+  linear::SparseQrCapacity qr_cap;
+  qr_cap.max_variables = nv;
+  qr_cap.max_factors = sys_cap.max_factors;
+  qr_cap.workspace_bytes = static_cast<std::size_t>(bound);
+  if (!arena.counting()) {
+    // Whatever the region has beyond this layout goes to the workspace too (a Robot's scratch is
+    // sized for its largest phase: the local solves may use all of it).
+    linear::SparseQrCapacity arrays_only = qr_cap;
+    arrays_only.workspace_bytes = 0;
+    const std::size_t arrays = linear::SparseQr::requiredBytes(arrays_only) + 16;  // + the workspace's alignment
+    if (arena.remaining() > arrays + qr_cap.workspace_bytes) qr_cap.workspace_bytes = arena.remaining() - arrays;
+  }
+  DDF_TRY(solver_.init(arena, qr_cap));
   if (!arena.counting() && arena.failed()) return Status::kOutOfMemory;
   return Status::kOk;
 }
 
-std::size_t LocalMap::requiredBytes(const Config& config) {
+std::size_t LocalMap::persistentBytes(const Config& config) {
+  if (!validConfig(config)) return 0;
   Arena counter;
   LocalMap probe;
-  (void)probe.layOut(counter, config);
+  (void)probe.layOutPersistent(counter, config);
+  return counter.failed() ? 0 : counter.used();
+}
+
+std::size_t LocalMap::scratchBytes(const Config& config) {
+  if (!validConfig(config)) return 0;
+  Arena counter;
+  LocalMap probe;
+  if (probe.layOutScratch(counter, config) != Status::kOk || counter.failed()) return 0;
   return counter.used();
+}
+
+std::size_t LocalMap::solverWorkspaceBound(const Config& config) {
+  if (!validConfig(config)) return 0;
+  const std::uint64_t bound = chainWorkspaceBound(config);
+  return bound > static_cast<std::size_t>(-1) ? 0 : static_cast<std::size_t>(bound);
+}
+
+std::size_t LocalMap::requiredBytes(const Config& config) {
+  const std::size_t persistent = persistentBytes(config);
+  const std::size_t scratch = scratchBytes(config);
+  if (persistent == 0 || scratch == 0 || scratch > static_cast<std::size_t>(-1) - persistent) return 0;
+  return persistent + scratch;
 }
 
 Status LocalMap::init(const Config& config, void* buffer, std::size_t bytes, const AnchorSigmas& anchor) {
   initialized_ = false;
-  if (buffer == nullptr || config.max_poses == 0 || config.max_landmarks > 0xFFFEu) return Status::kInvalidArgument;
-  if (config.sliding_window && config.max_poses < 2) return Status::kInvalidArgument;  // nothing to slide to
+  if (buffer == nullptr || !validConfig(config)) return Status::kInvalidArgument;
+  const std::size_t persistent = persistentBytes(config);
+  if (bytes < persistent) return Status::kOutOfMemory;
+  own_scratch_ = Scratch(static_cast<unsigned char*>(buffer) + persistent, bytes - persistent);
+  return initAt(config, buffer, persistent, nullptr, anchor);
+}
+
+Status LocalMap::init(const Config& config, void* persistent, std::size_t persistent_bytes, Scratch* scratch,
+                      const AnchorSigmas& anchor) {
+  initialized_ = false;
+  if (persistent == nullptr || scratch == nullptr || !scratch->valid() || !validConfig(config))
+    return Status::kInvalidArgument;
+  return initAt(config, persistent, persistent_bytes, scratch, anchor);
+}
+
+Status LocalMap::initAt(const Config& config, void* persistent, std::size_t persistent_bytes, Scratch* scratch,
+                        const AnchorSigmas& anchor) {
   Mat3 sqrt_info;
   DDF_TRY(factors::sqrtInformationFromSigmas(Vec3(anchor.x, anchor.y, anchor.theta), &sqrt_info));
-  Arena arena(buffer, bytes);
-  DDF_TRY(layOut(arena, config));
+  external_scratch_ = scratch;
+  if (this->scratch().bytes() < scratchBytes(config)) return Status::kOutOfMemory;
+  Arena arena(persistent, persistent_bytes);
+  DDF_TRY(layOutPersistent(arena, config));
   config_ = config;
-  bytes_used_ = arena.used();
+  bytes_used_ = arena.used() + this->scratch().bytes();
   anchor_.measured = Pose2();
   anchor_.sqrt_information = sqrt_info;
   num_landmarks_ = 0;
   num_measurements_ = 0;
   num_variables_ = 0;
   poses_[0] = Pose2();
+  pose_measurements_[0] = 0;
   pose_variable_[0] = num_variables_;
   variable_item_[num_variables_] = 0;
   variable_dims_[num_variables_++] = 3;
@@ -181,6 +306,41 @@ Status LocalMap::init(const Config& config, void* buffer, std::size_t bytes, con
   condense_sequence_ = 0;
   initialized_ = true;
   return Status::kOk;
+}
+
+// A phase lays the scratch out afresh (another module may have used it since) and, when it ends,
+// records its live peak: the layout besides the solver workspace, plus the workspace's live peak.
+Status LocalMap::beginPhase() {
+  Arena arena = scratch().begin();
+  DDF_TRY(layOutScratch(arena, config_));
+  phase_layout_bytes_ = arena.used() - solver_.workspaceCapacity();
+  return Status::kOk;
+}
+
+void LocalMap::endPhase() {
+  const std::size_t live = phase_layout_bytes_ + solver_.workspaceHighWater();
+  scratch().recordPeak(live);
+  if (live > scratch_high_water_) scratch_high_water_ = live;
+}
+
+// Poses in window order, then the landmarks (by id when `by_id`, else by slot): the ordering whose
+// workspace chainWorkspaceBound() covers for every mission within the capacities.
+Status LocalMap::setChainOrdering(bool landmarks_by_id) {
+  for (std::uint32_t w = 0; w < num_poses_; ++w) order_scratch_[w] = pose_variable_[w];
+  for (std::uint32_t k = 0; k < num_landmarks_; ++k)
+    order_scratch_[num_poses_ + k] = landmark_variable_[landmarks_by_id ? slot_by_id_[k] : k];
+  return ordering_.set(Span<const linear::VarIndex>(order_scratch_, num_variables_));
+}
+
+// Keeps the minimum-degree ordering in ordering_ if its factorization fits the workspace (counted
+// from the structure), else falls back to the chain ordering, which always fits.
+Status LocalMap::fitOrdering(bool damped, bool landmarks_by_id) {
+  std::size_t need = 0;
+  const Status counted = solver_.countWorkspace(system_, ordering_, damped, &need);
+  if (counted == Status::kOk && need <= solver_.workspaceCapacity()) return Status::kOk;
+  if (counted != Status::kOk && counted != Status::kOutOfMemory) return counted;
+  ++chain_fallbacks_;
+  return setChainOrdering(landmarks_by_id);
 }
 
 Result<PoseIndex> LocalMap::addPose(const Pose2& odometry, const Mat3& information) {
@@ -200,6 +360,7 @@ Result<PoseIndex> LocalMap::addPose(const Pose2& odometry, const Mat3& informati
   odometry_[w - 1].measured = odometry;
   odometry_[w - 1].sqrt_information = sqrt_info;
   poses_[w] = poses_[w - 1].compose(odometry);
+  pose_measurements_[w] = 0;
   pose_variable_[w] = num_variables_;
   variable_item_[num_variables_] = index;
   variable_dims_[num_variables_++] = 3;
@@ -215,6 +376,9 @@ Status LocalMap::addBearingRange(PoseIndex pose, LandmarkId id, Scalar bearing, 
   if (!(range > 0)) return Status::kDegenerate;  // a zero range has no bearing
   if (pose < first_pose_ || pose - first_pose_ >= num_poses_) return Status::kNotFound;
   if (num_measurements_ == config_.max_measurements) return Status::kCapacityExceeded;
+  std::uint32_t& of_pose = pose_measurements_[pose - first_pose_];
+  if (config_.max_measurements_per_pose != 0 && of_pose == config_.max_measurements_per_pose)
+    return Status::kCapacityExceeded;
   std::uint32_t slot = index_.find(id);
   if (slot == LandmarkIndex::kAbsent) {
     if (num_landmarks_ == config_.max_landmarks) return Status::kCapacityExceeded;
@@ -228,6 +392,7 @@ Status LocalMap::addBearingRange(PoseIndex pose, LandmarkId id, Scalar bearing, 
     ++num_landmarks_;
   }
   measurements_[num_measurements_++] = Measurement{pose, slot, factor};
+  ++of_pose;
   return Status::kOk;
 }
 
@@ -242,6 +407,8 @@ Status LocalMap::addBearingRange(PoseIndex pose, LandmarkId id, Scalar bearing, 
 Status LocalMap::marginalizeOldest() {
   const PoseIndex oldest = first_pose_;
   DDF_ASSERT(num_poses_ >= 2);
+  DDF_TRY(beginPhase());
+  PhaseEnd phase_end{this};
   // 1. The new prior's landmarks: the current prior's, in order, then the new ones the oldest pose sees.
   for (std::uint32_t k = 0; k < num_landmarks_; ++k) marg_local_[k] = kNoBlock;
   std::uint32_t nl = 0;
@@ -305,6 +472,7 @@ Status LocalMap::marginalizeOldest() {
   --num_variables_;
   for (std::uint32_t w = 1; w < num_poses_; ++w) {
     poses_[w - 1] = poses_[w];
+    pose_measurements_[w - 1] = pose_measurements_[w];
     pose_variable_[w - 1] = pose_variable_[w] - (pose_variable_[w] > v0 ? 1 : 0);
   }
   for (std::uint32_t w = 1; w + 1 < num_poses_; ++w) odometry_[w - 1] = odometry_[w];
@@ -368,10 +536,14 @@ nonlinear::LmSummary LocalMap::optimize(const nonlinear::LmParams& params) {
     summary.status = Status::kNotInitialized;
     return summary;
   }
+  summary.status = beginPhase();
+  if (summary.status != Status::kOk) return summary;
+  PhaseEnd phase_end{this};
   summary.status = system_.setVariables(Span<const std::uint8_t>(variable_dims_, num_variables_));
   // The sparsity is fixed for the whole solve: order once, from a first linearization.
   if (summary.status == Status::kOk) summary.status = linearize(system_);
   if (summary.status == Status::kOk) summary.status = minimum_degree_.compute(system_, {}, &ordering_);
+  if (summary.status == Status::kOk) summary.status = fitOrdering(/*damped=*/true, /*landmarks_by_id=*/false);
   if (summary.status != Status::kOk) return summary;
   LocalProblem problem(*this);
   return nonlinear::optimizeLm(problem, params, system_, ordering_, solver_, lm_workspace_, /*system_is_linearized=*/true);
@@ -382,6 +554,8 @@ Status LocalMap::condense(std::uint16_t robot_id, std::uint64_t timestamp, conde
   if (out == nullptr) return Status::kInvalidArgument;
   if (num_landmarks_ == 0) return Status::kNotFound;
   if (num_landmarks_ > out->capacity()) return Status::kCapacityExceeded;
+  DDF_TRY(beginPhase());
+  PhaseEnd phase_end{this};
   DDF_TRY(system_.setVariables(Span<const std::uint8_t>(variable_dims_, num_variables_)));
   DDF_TRY(linearize(system_));
   // Landmark slots in increasing id order (insertion sort: runs once per condense, n is small).
@@ -398,6 +572,7 @@ Status LocalMap::condense(std::uint16_t robot_id, std::uint64_t timestamp, conde
   for (std::uint32_t step = 0; step < num_poses_; ++step) order_scratch_[step] = ordering_.at(step);
   for (std::uint32_t k = 0; k < num_landmarks_; ++k) order_scratch_[num_poses_ + k] = landmark_variable_[slot_by_id_[k]];
   DDF_TRY(ordering_.set(Span<const linear::VarIndex>(order_scratch_, num_variables_)));
+  DDF_TRY(fitOrdering(/*damped=*/false, /*landmarks_by_id=*/true));
   DDF_TRY(solver_.factorize(system_, ordering_, nullptr));
 
   // Read R and d off the landmark conditionals. A separator key is a later landmark; its rank in

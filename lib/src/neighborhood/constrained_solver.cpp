@@ -50,6 +50,7 @@ Status NeighborhoodMap::buildVariables() {
     frame_variable_[g] = static_cast<std::int32_t>(num_variables_);
     variable_dims_[num_variables_++] = 3;
   }
+  num_frame_variables_ = num_variables_;
   // Landmarks one fused graph alone holds are private to it: they go into block variables of up
   // to kMaxBlockLandmarks landmarks, eliminated in one frontal step each instead of one small
   // step per landmark that would restack the graph's whole dense factor every time. Shared
@@ -77,6 +78,7 @@ Status NeighborhoodMap::buildVariables() {
       variable_dims_[block] = static_cast<std::uint8_t>(variable_dims_[block] + 2);
     }
   }
+  first_shared_variable_ = num_variables_;
   for (std::uint32_t e = 0; e < table_size_; ++e) {
     if (fused_count_[e] < 2) continue;  // private (placed above) or only in unanchored graphs
     landmark_variable_[e] = static_cast<std::int32_t>(num_variables_);
@@ -97,7 +99,8 @@ Status NeighborhoodMap::buildVariables() {
   }
   penalty_ = 0;
   DDF_TRY(linearize());
-  return minimum_degree_.compute(system_, {}, &ordering_);
+  DDF_TRY(minimum_degree_.compute(system_, {}, &ordering_));
+  return fitOrdering();
 }
 
 Status NeighborhoodMap::linearize() {
@@ -375,10 +378,21 @@ Status NeighborhoodMap::landmarkCovariance(LandmarkId id, Mat2* covariance) {
   for (std::uint32_t e = 0; e < table_size_; ++e)
     if (table_ids_[e] == id && landmark_variable_[e] >= 0) entry = e;
   if (entry == table_size_) return Status::kNotFound;
-  if (!covariance_ready_) {
+  if (!covariance_ready_ || scratch().epoch() != phase_epoch_) {
     // The information at the solution: the reduced system is exactly the constrained problem's
     // Jacobian on its free variables, so its inverse is the covariance on the constraint surface.
+    // A phase of its own: the scratch is laid out afresh (whatever used it since the solve), the
+    // variables and the ordering rebuilt from the persistent state, the factorization kept there
+    // for the next queries until another phase takes the scratch.
+    covariance_ready_ = false;
+    DDF_TRY(beginPhase());
+    PhaseEnd phase_end{this};
+    DDF_TRY(system_.setVariables(Span<const std::uint8_t>(variable_dims_, num_variables_)));
+    for (std::uint32_t v = 0; v < num_variables_; ++v) key_mark_[v] = 0;
+    key_epoch_ = 0;
     DDF_TRY(linearize());
+    DDF_TRY(minimum_degree_.compute(system_, {}, &ordering_));
+    DDF_TRY(fitOrdering());
     DDF_TRY(solver_.factorize(system_, ordering_, nullptr));
     covariance_ready_ = true;
   }

@@ -25,6 +25,68 @@ linear::LinearSystemCapacity systemCapacity(const NeighborhoodConfig& config) {
   return capacity;
 }
 
+std::uint64_t maxU64(std::uint64_t a, std::uint64_t b) { return a > b ? a : b; }
+std::uint64_t minU64(std::uint64_t a, std::uint64_t b) { return a < b ? a : b; }
+
+}  // namespace
+
+// The workspace the fallback ordering (every graph's private landmark blocks, then the frames,
+// then the shared landmarks) needs at most, damped or not, for any K graphs within the capacities
+// (docs/memory.md derives it):
+//   private steps: a block's front is its graph's factor, at most 3 + 2m columns and 2m rows
+//     (+ the damping rows, + the pending factor of the graph's previous block); afterwards each
+//     graph leaves one pending factor of at most 3 + 2m rows and columns: K of them alive.
+//   shared steps: frames and landmarks shared by two or more graphs, D = 3(K-1) + 2S unknowns
+//     with S <= min(L, K m / 2), eliminated as if dense; the pending factors alive descend from
+//     disjoint sets of the K graphs, so their rows sum to at most K (3 + 2m) and each has at most
+//     the remaining columns.
+std::uint64_t NeighborhoodMap::fallbackWorkspaceBound(const NeighborhoodConfig& config) {
+  const std::uint64_t K = config.max_graphs;
+  const std::uint64_t m = config.max_graph_landmarks;
+  const std::uint64_t L = landmarkCapacity(config);
+  const std::uint32_t graph_cols = static_cast<std::uint32_t>(3 + 2 * m);
+  const std::uint64_t scales = linear::SparseQr::columnScaleBytes(static_cast<std::uint32_t>(3 * K + 2 * L));
+  const std::uint64_t pending = linear::SparseQr::conditionalBytes(static_cast<std::uint32_t>(m + 1), graph_cols, graph_cols);
+  std::uint64_t peak = 0;
+  // Private steps: blocks of up to kMaxBlockLandmarks landmarks (linear_system's dim limit).
+  const std::uint64_t per_block = 2 * 127;
+  std::uint64_t graph_conds = 0;
+  for (std::uint64_t left = 2 * m; left > 0;) {
+    const std::uint64_t d = minU64(left, per_block);
+    graph_conds += linear::SparseQr::conditionalBytes(static_cast<std::uint32_t>(m + 1), static_cast<std::uint32_t>(d), graph_cols);
+    left -= d;
+  }
+  {
+    const std::uint64_t rows = per_block + 2 * m + graph_cols;  // damping, the graph, a pending factor
+    const std::uint64_t stack_rows = minU64(rows, graph_cols + maxU64(2 * m, graph_cols) + per_block);
+    peak = scales + K * graph_conds + (K + 1) * pending + linear::SparseQr::stackBytes(static_cast<std::uint32_t>(stack_rows), graph_cols);
+  }
+  // Shared steps.
+  const std::uint64_t S = minU64(L, K * m / 2);
+  const std::uint64_t frames = K > 0 ? K - 1 : 0;
+  const std::uint64_t D = 3 * frames + 2 * S;
+  const std::uint64_t pending_rows = K * graph_cols;
+  std::uint64_t conds = K * graph_conds;
+  std::uint64_t n = D, vars = frames + S;
+  for (std::uint64_t v = 0; v < frames + S; ++v) {
+    const std::uint64_t dv = v < frames ? 3 : 2;
+    const std::uint64_t in_rows = minU64(pending_rows, K * n);
+    // Pending factors: rows over at most n + 1 scalars each, at most K of them (alignment per block).
+    const std::uint64_t alive = sizeof(Scalar) * (n + 1) * in_rows + K * (3 * 16 + 4 * (vars + 1) + 4 * in_rows / K + 16);
+    const std::uint64_t cond = linear::SparseQr::conditionalBytes(static_cast<std::uint32_t>(vars), static_cast<std::uint32_t>(dv), static_cast<std::uint32_t>(n));
+    const std::uint64_t out = n > dv ? linear::SparseQr::conditionalBytes(static_cast<std::uint32_t>(vars - 1), static_cast<std::uint32_t>(n - dv), static_cast<std::uint32_t>(n - dv)) : 0;
+    const std::uint64_t rows = dv + in_rows;
+    const std::uint64_t stack_rows = minU64(rows, n + maxU64(graph_cols, n) + dv);
+    peak = maxU64(peak, scales + conds + alive + cond + out + linear::SparseQr::stackBytes(static_cast<std::uint32_t>(stack_rows), static_cast<std::uint32_t>(n)));
+    conds += cond;
+    n -= dv;
+    --vars;
+  }
+  return peak;
+}
+
+namespace {
+
 bool validConfig(const NeighborhoodConfig& config) {
   if (config.max_graphs == 0 || config.max_graph_landmarks == 0) return false;
   // Keep every index and size within 32 bits (and the variable dims within the system's limits).
@@ -37,27 +99,60 @@ bool validConfig(const NeighborhoodConfig& config) {
 
 }  // namespace
 
-std::size_t NeighborhoodMap::requiredBytes(const NeighborhoodConfig& config) {
+std::size_t NeighborhoodMap::persistentBytes(const NeighborhoodConfig& config) {
   if (!validConfig(config)) return 0;
   Arena counter;
   NeighborhoodMap probe;
-  (void)probe.layOut(counter, config);
+  (void)probe.layOutPersistent(counter, config);
+  return counter.failed() ? 0 : counter.used();
+}
+
+std::size_t NeighborhoodMap::scratchBytes(const NeighborhoodConfig& config) {
+  if (!validConfig(config)) return 0;
+  Arena counter;
+  NeighborhoodMap probe;
+  if (probe.layOutScratch(counter, config) != Status::kOk || counter.failed()) return 0;
   return counter.used();
+}
+
+std::size_t NeighborhoodMap::requiredBytes(const NeighborhoodConfig& config) {
+  const std::size_t persistent = persistentBytes(config);
+  const std::size_t scratch = scratchBytes(config);
+  if (persistent == 0 || scratch == 0 || scratch > static_cast<std::size_t>(-1) - persistent) return 0;
+  return persistent + scratch;
 }
 
 Status NeighborhoodMap::init(const NeighborhoodConfig& config, void* buffer, std::size_t bytes) {
   initialized_ = false;
   if (buffer == nullptr || !validConfig(config)) return Status::kInvalidArgument;
-  Arena arena(buffer, bytes);
-  DDF_TRY(layOut(arena, config));
-  bytes_used_ = arena.used();
+  const std::size_t persistent = persistentBytes(config);
+  if (bytes < persistent) return Status::kOutOfMemory;
+  own_scratch_ = Scratch(static_cast<unsigned char*>(buffer) + persistent, bytes - persistent);
+  return initAt(config, buffer, persistent, nullptr);
+}
+
+Status NeighborhoodMap::init(const NeighborhoodConfig& config, void* persistent, std::size_t persistent_bytes,
+                             Scratch* scratch) {
+  initialized_ = false;
+  if (persistent == nullptr || scratch == nullptr || !scratch->valid() || !validConfig(config))
+    return Status::kInvalidArgument;
+  return initAt(config, persistent, persistent_bytes, scratch);
+}
+
+Status NeighborhoodMap::initAt(const NeighborhoodConfig& config, void* persistent, std::size_t persistent_bytes,
+                               Scratch* scratch) {
+  external_scratch_ = scratch;
+  if (this->scratch().bytes() < scratchBytes(config)) return Status::kOutOfMemory;
+  Arena arena(persistent, persistent_bytes);
+  DDF_TRY(layOutPersistent(arena, config));
+  bytes_used_ = arena.used() + this->scratch().bytes();
   initialized_ = true;
   clear();
   return Status::kOk;
 }
 
-// The one layout of the map; on a counting arena it only measures (every pointer stays null).
-Status NeighborhoodMap::layOut(Arena& arena, const NeighborhoodConfig& config) {
+// What a solve leaves for later: the graphs, frames, copies, the landmark table and the map.
+Status NeighborhoodMap::layOutPersistent(Arena& arena, const NeighborhoodConfig& config) {
   config_ = config;
   max_landmarks_ = landmarkCapacity(config);
   const std::uint32_t k = config.max_graphs;
@@ -70,19 +165,13 @@ Status NeighborhoodMap::layOut(Arena& arena, const NeighborhoodConfig& config) {
     DDF_TRY((graphs_ != nullptr ? graphs_[g] : counted).init(arena, m));
   }
   frames_ = arena.allocate<FrameInfo>(k);
-  candidate_frames_ = arena.allocate<geometry::Pose2>(k);
   guesses_ = arena.allocate<geometry::Pose2>(k);
   has_guess_ = arena.allocate<std::uint8_t>(k);
   frame_variable_ = arena.allocate<std::int32_t>(k);
-  merge_cursor_ = arena.allocate<std::uint32_t>(k);
-  decided_ = arena.allocate<std::uint8_t>(k);
   copies_ = arena.allocate<geometry::Point2>(copies);
-  candidate_copies_ = arena.allocate<geometry::Point2>(copies);
   copy_landmark_ = arena.allocate<std::uint32_t>(copies);
-  copy_lin_ = arena.allocate<CopyLinearization>(copies);
   table_ids_ = arena.allocate<LandmarkId>(l);
   table_points_ = arena.allocate<geometry::Point2>(l);
-  candidate_points_ = arena.allocate<geometry::Point2>(l);
   table_state_ = arena.allocate<std::uint8_t>(l);
   landmark_variable_ = arena.allocate<std::int32_t>(l);
   landmark_slot_ = arena.allocate<std::uint8_t>(l);
@@ -90,28 +179,83 @@ Status NeighborhoodMap::layOut(Arena& arena, const NeighborhoodConfig& config) {
   fused_count_ = arena.allocate<std::uint16_t>(l);
   landmark_ids_ = arena.allocate<LandmarkId>(l);
   landmarks_ = arena.allocate<geometry::Point2>(l);
+  variable_dims_ = arena.allocate<std::uint8_t>(k + l);
+  if (arena.counting()) return Status::kOk;
+  return arena.failed() ? Status::kOutOfMemory : Status::kOk;
+}
+
+// A solve's (or a covariance query's) working memory; the solver workspace takes the rest of the
+// region, at least the guaranteed bound.
+Status NeighborhoodMap::layOutScratch(Arena& arena, const NeighborhoodConfig& config) {
+  const std::uint32_t k = config.max_graphs;
+  const std::uint32_t m = config.max_graph_landmarks;
+  const std::uint32_t l = landmarkCapacity(config);
+  const std::size_t copies = static_cast<std::size_t>(k) * m;
+  candidate_frames_ = arena.allocate<geometry::Pose2>(k);
+  merge_cursor_ = arena.allocate<std::uint32_t>(k);
+  decided_ = arena.allocate<std::uint8_t>(k);
+  candidate_copies_ = arena.allocate<geometry::Point2>(copies);
+  copy_lin_ = arena.allocate<CopyLinearization>(copies);
+  candidate_points_ = arena.allocate<geometry::Point2>(l);
   align_a_ = arena.allocate<geometry::Point2>(m);
   align_b_ = arena.allocate<geometry::Point2>(m);
   row_scratch_ = arena.allocate<Scalar>(2 * static_cast<std::size_t>(m));
-  variable_dims_ = arena.allocate<std::uint8_t>(k + l);
   factor_keys_ = arena.allocate<linear::VarIndex>(m + 1);
   copy_column_ = arena.allocate<std::uint32_t>(m);
   key_mark_ = arena.allocate<std::uint32_t>(k + l);
   key_column_ = arena.allocate<std::uint32_t>(k + l);
+  order_scratch_ = arena.allocate<linear::VarIndex>(k + l);
   DDF_TRY(system_.init(arena, systemCapacity(config)));
   DDF_TRY(ordering_.init(arena, k + l));
   DDF_TRY(minimum_degree_.init(arena, k + l));
+  DDF_TRY(lm_workspace_.init(arena, maxTotalDim(config)));
+  covariance_scratch_ = arena.allocate<Scalar>(maxTotalDim(config));
+  const std::uint64_t bound = config.solver_workspace_bytes != 0 ? config.solver_workspace_bytes
+                                                                 : fallbackWorkspaceBound(config);
+  if (bound > static_cast<std::size_t>(-1)) return Status::kInvalidArgument;
   linear::SparseQrCapacity qr;
   qr.max_variables = k + l;
   qr.max_factors = k;
-  qr.workspace_bytes = config.solver_workspace_bytes != 0
-                           ? config.solver_workspace_bytes
-                           : linear::SparseQr::denseWorkspaceBound(maxTotalDim(config), 2 * m);
+  qr.workspace_bytes = static_cast<std::size_t>(bound);
+  if (!arena.counting()) {
+    linear::SparseQrCapacity arrays_only = qr;
+    arrays_only.workspace_bytes = 0;
+    const std::size_t arrays = linear::SparseQr::requiredBytes(arrays_only) + 16;
+    if (arena.remaining() > arrays + qr.workspace_bytes) qr.workspace_bytes = arena.remaining() - arrays;
+  }
   DDF_TRY(solver_.init(arena, qr));
-  DDF_TRY(lm_workspace_.init(arena, maxTotalDim(config)));
-  covariance_scratch_ = arena.allocate<Scalar>(maxTotalDim(config));
   if (arena.counting()) return Status::kOk;
   return arena.failed() ? Status::kOutOfMemory : Status::kOk;
+}
+
+Status NeighborhoodMap::beginPhase() {
+  Arena arena = scratch().begin();
+  DDF_TRY(layOutScratch(arena, config_));
+  phase_layout_bytes_ = arena.used() - solver_.workspaceCapacity();
+  phase_epoch_ = scratch().epoch();
+  return Status::kOk;
+}
+
+void NeighborhoodMap::endPhase() {
+  const std::size_t live = phase_layout_bytes_ + solver_.workspaceHighWater();
+  scratch().recordPeak(live);
+  if (live > scratch_high_water_) scratch_high_water_ = live;
+}
+
+// Minimum degree if its factorization fits the workspace, else the fallback ordering (private
+// blocks, frames, shared landmarks), whose need fallbackWorkspaceBound() covers.
+Status NeighborhoodMap::fitOrdering() {
+  std::size_t need = 0;
+  const Status counted = solver_.countWorkspace(system_, ordering_, /*damped=*/true, &need);
+  if (counted == Status::kOk && need <= solver_.workspaceCapacity()) return Status::kOk;
+  if (counted != Status::kOk && counted != Status::kOutOfMemory) return counted;
+  ++fallbacks_;
+  std::uint32_t n = 0;
+  // buildVariables() creates the frames, then the private blocks, then the shared landmarks.
+  for (std::uint32_t v = num_frame_variables_; v < first_shared_variable_; ++v) order_scratch_[n++] = v;
+  for (std::uint32_t v = 0; v < num_frame_variables_; ++v) order_scratch_[n++] = v;
+  for (std::uint32_t v = first_shared_variable_; v < num_variables_; ++v) order_scratch_[n++] = v;
+  return ordering_.set(Span<const linear::VarIndex>(order_scratch_, n));
 }
 
 void NeighborhoodMap::clear() {
@@ -207,6 +351,8 @@ Status NeighborhoodMap::solve(const NeighborhoodParams& params) {
   const Status st = [&]() {
     if (findGraph(config_.self_robot_id) < 0) return Status::kNotFound;
     if (params.min_shared_landmarks < 2) return Status::kInvalidArgument;
+    DDF_TRY(beginPhase());
+    PhaseEnd phase_end{this};
     DDF_TRY(buildLandmarkTable());
     DDF_TRY(initializeFrames(params));
     DDF_TRY(buildVariables());

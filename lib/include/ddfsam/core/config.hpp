@@ -17,9 +17,15 @@ struct Config {
   std::uint32_t max_landmarks = 64;
   /// Bearing-range measurements one robot keeps in its local map.
   std::uint32_t max_measurements = 2048;
-  /// Bytes of the sparse solver's workspace (factors, conditionals, scratch). 0 selects a bound
-  /// that holds any elimination order of the largest problem the other capacities allow (dense
-  /// fill); measure the high-water mark on your data and set it lower on a small target.
+  /// Bearing-range measurements one pose may have (0: no limit beyond max_measurements). Only
+  /// tightens the memory bound (a burst of measurements on one pose needs a taller dense block);
+  /// addBearingRange beyond it returns kCapacityExceeded.
+  std::uint32_t max_measurements_per_pose = 0;
+  /// Bytes of the sparse solver's workspace (conditionals, pending factors, the dense block being
+  /// eliminated). 0 (the default) selects the bound of docs/memory.md: enough for every mission
+  /// within the other capacities, because a solve whose minimum-degree ordering would need more
+  /// falls back to an ordering whose need that bound covers by construction. A smaller figure
+  /// gives up that guarantee (a solve may then fail with kOutOfMemory).
   std::size_t solver_workspace_bytes = 0;
   /// Window mode of the local map. false (batch, the default): addPose on a map that holds
   /// max_poses poses returns kCapacityExceeded. true (sliding window): addPose first marginalizes

@@ -12,6 +12,9 @@
 // Memory: one workspace buffer. Conditionals and pending factors grow from its bottom, the dense
 // block being eliminated sits at its top; pending factors that have been consumed are reclaimed by
 // compacting when the two would meet. Exhausting it is a status (kOutOfMemory), never a crash.
+// What a factorization needs depends only on the structure and the ordering, never on the
+// numbers: countWorkspace() computes it from the structure alone (docs/memory.md), and a
+// workspace of that size always suffices for factorize() on the same structure.
 #pragma once
 
 #include <cstddef>
@@ -45,10 +48,14 @@ struct ConditionalView {
 
 class SparseQr {
  public:
-  /// Workspace that holds the elimination of any system with these sizes, whatever the ordering:
-  /// dense fill of a problem of `total_dim` unknowns whose factors have at most `max_factor_rows`
-  /// rows each.
-  static std::size_t denseWorkspaceBound(std::uint32_t total_dim, std::uint32_t max_factor_rows);
+  /// The pieces a workspace is made of, for bounds derived from capacities (docs/memory.md):
+  /// the column scales of `total_dim` unknowns; a conditional or pending factor of `num_keys`
+  /// variables, `rows` rows and `cols` columns; the dense stack of `rows` rows over `columns`
+  /// variable columns (with its per-row and per-column bookkeeping).
+  /// 64-bit so that bounds over large capacities cannot wrap on 32-bit targets.
+  static std::uint64_t columnScaleBytes(std::uint32_t total_dim);
+  static std::uint64_t conditionalBytes(std::uint32_t num_keys, std::uint32_t rows, std::uint32_t cols);
+  static std::uint64_t stackBytes(std::uint32_t rows, std::uint32_t columns);
 
   static std::size_t requiredBytes(const SparseQrCapacity& capacity);
   Status init(Arena& arena, const SparseQrCapacity& capacity);
@@ -60,6 +67,15 @@ class SparseQr {
   /// system.columnSquaredNorms() (callers that have it already save recomputing it).
   Status factorize(const LinearSystem& system, const Ordering& ordering, const Scalar* damping = nullptr,
                    const Scalar* column_squares = nullptr);
+
+  /// The counting mode: the workspace factorize() needs for this system's structure and ordering
+  /// (`damped`: with damping rows), from the structure alone (no numeric work). It is exactly
+  /// the live peak factorize() then reaches (workspaceHighWater()), and with a workspace at least
+  /// this large factorize() cannot run out of memory. The count itself stores only keys in the
+  /// workspace, so it runs in any workspace the factorization would fit; kOutOfMemory only if
+  /// even the keys do not fit (*bytes is then a lower bound), kSingular for a variable with
+  /// fewer rows than unknowns. Uses the workspace: a previous factorization is gone.
+  Status countWorkspace(const LinearSystem& system, const Ordering& ordering, bool damped, std::size_t* bytes);
 
   /// Back-substitution: x (system.totalDim() entries, variables at system.offset(v)) minimizing
   /// the factorized system. Requires a successful factorize().
@@ -76,7 +92,9 @@ class SparseQr {
   Scalar residualSquaredNorm() const { return residual_; }
   /// The conditional of variable v after factorize().
   ConditionalView conditional(VarIndex v) const;
-  /// Largest workspace use so far, in bytes.
+  /// Largest live workspace use of a factorization so far, in bytes: the column scales, every
+  /// block not yet consumed and the step's stack, at the step where their sum peaks (space that
+  /// only awaits compaction is not counted). Counts do not move it.
   std::size_t workspaceHighWater() const { return high_water_; }
   std::size_t workspaceCapacity() const { return workspace_bytes_; }
 
@@ -92,10 +110,13 @@ class SparseQr {
   const VarIndex* blockKeys(const Block& b) const;
   std::uint32_t* blockLeads(const Block& b) const;
   Scalar* blockData(const Block& b) const;
-  static std::size_t blockBytes(std::uint32_t num_keys, std::uint32_t rows, std::uint32_t cols);
+  static std::uint64_t blockBytes(std::uint32_t num_keys, std::uint32_t rows, std::uint32_t cols);
   Status allocateBlock(std::uint32_t num_keys, std::uint32_t rows, std::uint32_t cols,
                        std::size_t reserved_top, Block* out);
+  void release(Block& block);
   void compact();
+  Status eliminate(const LinearSystem& system, const Ordering& ordering, bool damped, const Scalar* damping,
+                   const Scalar* column_squares, bool symbolic);
   void backSubstitute(Scalar* x, bool y_in_x) const;
 
   SparseQrCapacity capacity_;
@@ -105,6 +126,9 @@ class SparseQr {
   std::size_t bottom_ = 0;
   Scalar* column_scale_ = nullptr;
   std::size_t high_water_ = 0;
+  std::uint64_t live_bytes_ = 0;   // blocks alive, at their full size
+  std::uint64_t count_peak_ = 0;   // the counting mode's result
+  bool symbolic_ = false;        // counting: blocks hold their keys only
 
   Block* conditionals_ = nullptr;   // by variable
   Block* contributions_ = nullptr;  // by creation

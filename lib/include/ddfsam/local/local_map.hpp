@@ -1,7 +1,10 @@
 // LocalMap: one robot's SAM in its own frame (module 1 of the method). Pose 0 sits at the origin,
 // held there by a prior; odometry adds poses; bearing-range measurements add landmarks by global
 // id, each initialized from its first observation; optimize() runs Levenberg-Marquardt with the
-// sparse Householder solver. All memory comes from the caller's buffer (requiredBytes(config)).
+// sparse Householder solver. All memory comes from the caller: one buffer (requiredBytes(config)),
+// or a persistent region (persistentBytes) plus a Scratch shared with other modules whose work
+// never overlaps (at least scratchBytes): optimize(), condense() and the window's
+// marginalization lay their working memory out there afresh each time (docs/memory.md).
 // A call that fails returns its Status and leaves the map exactly as it was.
 //
 // Window modes (Config::sliding_window): in batch mode (default) the map holds every pose of the
@@ -19,6 +22,7 @@
 #include "ddfsam/core/config.hpp"
 #include "ddfsam/core/matrix.hpp"
 #include "ddfsam/core/result.hpp"
+#include "ddfsam/core/scratch.hpp"
 #include "ddfsam/core/status.hpp"
 #include "ddfsam/condensed/condensed_graph.hpp"
 #include "ddfsam/factors/bearing_range.hpp"
@@ -45,11 +49,25 @@ struct AnchorSigmas {
 
 class LocalMap {
  public:
-  /// Bytes init() needs for `config` (exact: the same layout code runs in counting mode).
+  /// Bytes init() needs for `config`: persistentBytes() + scratchBytes() (exact: the same layout
+  /// code runs in counting mode). Enough for every mission within the capacities (no solve can
+  /// run out of memory); 0 for a configuration init() would refuse.
   static std::size_t requiredBytes(const Config& config);
+  /// The state kept between calls: estimate, measurements as measured, the window's prior.
+  static std::size_t persistentBytes(const Config& config);
+  /// The working memory of one solve (linear system, ordering, solver workspace, LM vectors).
+  static std::size_t scratchBytes(const Config& config);
+  /// The solver workspace within scratchBytes() when Config::solver_workspace_bytes is 0: what the
+  /// fallback ordering needs at most for any mission within the capacities (docs/memory.md).
+  static std::size_t solverWorkspaceBound(const Config& config);
 
-  /// Lays the map out in [buffer, buffer + bytes) and creates pose 0 at the origin.
+  /// Lays the map out in [buffer, buffer + bytes) (persistent state first, its own scratch after)
+  /// and creates pose 0 at the origin. kOutOfMemory if bytes < requiredBytes(config).
   Status init(const Config& config, void* buffer, std::size_t bytes, const AnchorSigmas& anchor = {});
+  /// The same with the persistent state in [persistent, persistent + persistent_bytes) and the
+  /// working memory in `scratch` (which must outlive the map and hold scratchBytes(config)).
+  Status init(const Config& config, void* persistent, std::size_t persistent_bytes, Scratch* scratch,
+              const AnchorSigmas& anchor = {});
 
   /// Adds the next pose, `odometry` (previous^-1 * new, measured) after the last one, with a full
   /// 3x3 information matrix. The new pose is initialized by dead reckoning from the current
@@ -111,9 +129,14 @@ class LocalMap {
   /// The dense prior left by the marginalized poses (inactive until the first marginalization).
   const MarginalPrior& marginalPrior() const { return prior_; }
 
-  /// Bytes of the caller buffer in use, and the solver workspace's high-water mark.
+  /// Bytes of the caller memory in use (persistent and scratch), and the solver workspace's live
+  /// high-water mark in the last solve.
   std::size_t bytesUsed() const { return bytes_used_; }
   std::size_t solverWorkspaceHighWater() const { return solver_.workspaceHighWater(); }
+  /// The largest live scratch use of any solve so far (layout plus the workspace's live peak).
+  std::size_t scratchHighWater() const { return scratch_high_water_; }
+  /// Solves whose minimum-degree ordering did not fit the workspace and ran on the chain ordering.
+  std::uint32_t chainFallbacks() const { return chain_fallbacks_; }
 
  private:
   friend class LocalProblem;
@@ -122,7 +145,20 @@ class LocalMap {
     std::uint32_t landmark;  // local slot
     factors::BearingRange factor;
   };
-  Status layOut(Arena& arena, const Config& config);
+  struct PhaseEnd {  // ends a phase on every return path
+    LocalMap* map;
+    ~PhaseEnd() { map->endPhase(); }
+  };
+  Status layOutPersistent(Arena& arena, const Config& config);
+  Status layOutScratch(Arena& arena, const Config& config);
+  Status initAt(const Config& config, void* persistent, std::size_t persistent_bytes, Scratch* scratch,
+                const AnchorSigmas& anchor);
+  Scratch& scratch() { return external_scratch_ != nullptr ? *external_scratch_ : own_scratch_; }
+  const Scratch& scratch() const { return external_scratch_ != nullptr ? *external_scratch_ : own_scratch_; }
+  Status beginPhase();
+  void endPhase();
+  Status setChainOrdering(bool landmarks_by_id);
+  Status fitOrdering(bool damped, bool landmarks_by_id);
   Status linearize(linear::LinearSystem& system) const { return linearizeAt(system, poses_, landmarks_, nullptr); }
   /// Linearizes at the given estimate; with `cost`, also its cost, summed as costAt() sums it.
   Status linearizeAt(linear::LinearSystem& system, const geometry::Pose2* poses, const geometry::Point2* landmarks,
@@ -131,7 +167,15 @@ class LocalMap {
   Scalar costAt(const geometry::Pose2* poses, const geometry::Point2* landmarks) const;
 
   Config config_;
+  Scratch own_scratch_;                 // the single-buffer init's
+  Scratch* external_scratch_ = nullptr;  // a shared one (Robot)
+  std::size_t phase_layout_bytes_ = 0;
+  std::size_t scratch_high_water_ = 0;
+  std::uint32_t chain_fallbacks_ = 0;
+  // Persistent.
   geometry::Pose2* poses_ = nullptr;  // poses_[w]: pose firstPose() + w
+  std::uint32_t* pose_measurements_ = nullptr;  // per window position: its measurements
+  // Scratch (valid during a phase only).
   geometry::Pose2* candidate_poses_ = nullptr;
   geometry::Point2* landmarks_ = nullptr;
   geometry::Point2* candidate_landmarks_ = nullptr;

@@ -18,6 +18,7 @@
 #include "ddfsam/core/config.hpp"
 #include "ddfsam/core/matrix.hpp"
 #include "ddfsam/core/result.hpp"
+#include "ddfsam/core/scratch.hpp"
 #include "ddfsam/core/status.hpp"
 #include "ddfsam/geometry/pose2.hpp"
 #include "ddfsam/linear/linear_system.hpp"
@@ -36,7 +37,9 @@ struct NeighborhoodConfig {
   std::uint32_t max_graph_landmarks = 64;
   /// Distinct landmarks of the whole neighbourhood; 0 means max_graphs * max_graph_landmarks.
   std::uint32_t max_landmarks = 0;
-  /// Sparse solver workspace; 0 selects a dense-fill bound (always enough, usually generous).
+  /// Sparse solver workspace; 0 selects the bound of docs/memory.md: enough for any K graphs within
+  /// these capacities (a solve whose minimum-degree ordering would need more falls back to an
+  /// ordering the bound covers by construction). A smaller figure gives up that guarantee.
   std::size_t solver_workspace_bytes = 0;
 };
 
@@ -93,8 +96,20 @@ struct NeighborhoodSummary {
 
 class NeighborhoodMap {
  public:
+  /// persistentBytes() + scratchBytes(): one buffer for a map with its own scratch. 0 for a
+  /// configuration init() would refuse.
   static std::size_t requiredBytes(const NeighborhoodConfig& config);
+  /// What a solve leaves for later (graphs, frames, the map) and what it works in (linear system,
+  /// ordering, solver workspace, LM vectors; also a covariance query's).
+  static std::size_t persistentBytes(const NeighborhoodConfig& config);
+  static std::size_t scratchBytes(const NeighborhoodConfig& config);
+  /// The solver workspace within scratchBytes() when solver_workspace_bytes is 0.
+  static std::uint64_t fallbackWorkspaceBound(const NeighborhoodConfig& config);
   Status init(const NeighborhoodConfig& config, void* buffer, std::size_t bytes);
+  /// Persistent state in [persistent, + persistent_bytes), working memory in `scratch` (shared
+  /// with modules whose work never overlaps a solve; it must hold scratchBytes(config)). A
+  /// covariance query after another module used the scratch refactorizes at the solution.
+  Status init(const NeighborhoodConfig& config, void* persistent, std::size_t persistent_bytes, Scratch* scratch);
 
   /// Forgets every graph, guess and result (capacities stay).
   void clear();
@@ -137,6 +152,10 @@ class NeighborhoodMap {
   /// Bytes of the caller buffer in use, and the solver workspace's high-water mark.
   std::size_t bytesUsed() const { return bytes_used_; }
   std::size_t solverWorkspaceHighWater() const { return solver_.workspaceHighWater(); }
+  /// The largest live scratch use of any solve or covariance query so far.
+  std::size_t scratchHighWater() const { return scratch_high_water_; }
+  /// Solves whose minimum-degree ordering did not fit the workspace and ran on the fallback one.
+  std::uint32_t orderingFallbacks() const { return fallbacks_; }
 
  private:
   // Per copy (landmark k of graph g): its constraint linearization, kept for the hard conditional
@@ -146,7 +165,17 @@ class NeighborhoodMap {
     Mat23 J_frame;
     Mat2 J_landmark;
   };
-  Status layOut(Arena& arena, const NeighborhoodConfig& config);
+  struct PhaseEnd {  // ends a phase on every return path
+    NeighborhoodMap* map;
+    ~PhaseEnd() { map->endPhase(); }
+  };
+  Status layOutPersistent(Arena& arena, const NeighborhoodConfig& config);
+  Status layOutScratch(Arena& arena, const NeighborhoodConfig& config);
+  Status initAt(const NeighborhoodConfig& config, void* persistent, std::size_t persistent_bytes, Scratch* scratch);
+  Scratch& scratch() { return external_scratch_ != nullptr ? *external_scratch_ : own_scratch_; }
+  Status beginPhase();
+  void endPhase();
+  Status fitOrdering();
   Status checkGraph(const condensed::CondensedGraph& graph) const;
   int findGraph(std::uint16_t robot_id) const;
   // frame_initialization.cpp
@@ -163,6 +192,15 @@ class NeighborhoodMap {
   Status optimize(const NeighborhoodParams& params);
 
   NeighborhoodConfig config_;
+  Scratch own_scratch_;                  // the single-buffer init's
+  Scratch* external_scratch_ = nullptr;  // a shared one (Robot)
+  std::uint32_t phase_epoch_ = 0;        // the scratch epoch of the last phase
+  std::size_t phase_layout_bytes_ = 0;
+  std::size_t scratch_high_water_ = 0;
+  std::uint32_t fallbacks_ = 0;
+  std::uint32_t num_frame_variables_ = 0;   // variables [0, this) are frames,
+  std::uint32_t first_shared_variable_ = 0;  // [frames, this) private blocks, the rest shared
+  linear::VarIndex* order_scratch_ = nullptr;
   std::uint32_t max_landmarks_ = 0;
   condensed::CondensedGraph* graphs_ = nullptr;     // max_graphs
   std::uint32_t num_graphs_ = 0;
