@@ -29,10 +29,15 @@ struct RowBlock {
 }  // namespace
 
 // A block: its keys, each row's leading column, then its rows.
-std::uint64_t SparseQr::blockBytes(std::uint32_t num_keys, std::uint32_t rows, std::uint32_t cols) {
+// A pending factor is upper trapezoidal (row r leads at column >= r), so it is stored packed:
+// each row from its leading column to the right-hand side. Its size is the structural maximum
+// (leads r, r+1, ...): rows(cols + 1) - rows(rows - 1)/2 scalars, rows <= cols.
+std::uint64_t SparseQr::blockBytes(std::uint32_t num_keys, std::uint32_t rows, std::uint32_t cols, bool packed) {
+  const std::uint64_t full = std::uint64_t(rows) * (std::uint64_t(cols) + 1);
+  const std::uint64_t scalars = packed && rows > 0 ? full - std::uint64_t(rows) * (rows - 1) / 2 : full;
   return alignUp(std::uint64_t(sizeof(VarIndex)) * num_keys, kBlockAlign) +
          alignUp(std::uint64_t(sizeof(std::uint32_t)) * rows, kBlockAlign) +
-         alignUp(std::uint64_t(sizeof(Scalar)) * rows * (std::uint64_t(cols) + 1), kBlockAlign);
+         alignUp(std::uint64_t(sizeof(Scalar)) * scalars, kBlockAlign);
 }
 
 std::size_t SparseQr::requiredBytes(const SparseQrCapacity& capacity) {
@@ -93,9 +98,9 @@ void SparseQr::compact() {
 
 // A block is accounted (live_bytes_) at its full size; it occupies that much of the workspace,
 // or in the counting mode only its keys.
-Status SparseQr::allocateBlock(std::uint32_t num_keys, std::uint32_t rows, std::uint32_t cols,
+Status SparseQr::allocateBlock(std::uint32_t num_keys, std::uint32_t rows, std::uint32_t cols, bool packed,
                                std::size_t reserved_top, Block* out) {
-  const std::uint64_t full = blockBytes(num_keys, rows, cols);
+  const std::uint64_t full = blockBytes(num_keys, rows, cols, packed);
   const std::uint64_t bytes = symbolic_ ? alignUp(std::uint64_t(sizeof(VarIndex)) * num_keys, kBlockAlign) : full;
   if (bytes > workspace_bytes_ - reserved_top - bottom_) {
     if (!symbolic_) return Status::kOutOfMemory;
@@ -108,6 +113,7 @@ Status SparseQr::allocateBlock(std::uint32_t num_keys, std::uint32_t rows, std::
   out->rows = rows;
   out->cols = cols;
   out->alive = 1;
+  out->packed = packed ? 1 : 0;
   bottom_ += bytes;
   live_bytes_ += full;
   return Status::kOk;
@@ -116,7 +122,7 @@ Status SparseQr::allocateBlock(std::uint32_t num_keys, std::uint32_t rows, std::
 void SparseQr::release(Block& block) {
   if (!block.alive) return;
   block.alive = 0;
-  live_bytes_ -= blockBytes(block.num_keys, block.rows, block.cols);
+  live_bytes_ -= blockBytes(block.num_keys, block.rows, block.cols, block.packed != 0);
 }
 
 Status SparseQr::factorize(const LinearSystem& system, const Ordering& ordering, const Scalar* damping,
@@ -151,7 +157,11 @@ std::uint64_t SparseQr::columnScaleBytes(std::uint32_t total_dim) {
 }
 
 std::uint64_t SparseQr::conditionalBytes(std::uint32_t num_keys, std::uint32_t rows, std::uint32_t cols) {
-  return blockBytes(num_keys, rows, cols);
+  return blockBytes(num_keys, rows, cols, false);
+}
+
+std::uint64_t SparseQr::pendingBytes(std::uint32_t num_keys, std::uint32_t rows, std::uint32_t cols) {
+  return blockBytes(num_keys, rows, cols, true);
 }
 
 // The one elimination loop. Numeric: factorize. Symbolic (the counting mode): the same steps on
@@ -266,7 +276,8 @@ Status SparseQr::eliminate(const LinearSystem& system, const Ordering& ordering,
     //    stack cannot hold every row at once it is compressed (triangularized) as it fills. The
     //    pending factor passed on has the structural row count, min(rows, columns) - dv.
     const std::uint32_t out_rows = (rows_total < n ? rows_total : n) - dv;
-    const std::uint64_t reserved_out64 = blockBytes(1 + ns, dv, n) + (out_rows > 0 ? blockBytes(ns, out_rows, n - dv) : 0);
+    const std::uint64_t reserved_out64 =
+        blockBytes(1 + ns, dv, n, false) + (out_rows > 0 ? blockBytes(ns, out_rows, n - dv, true) : 0);
     if (symbolic) {
       // What the numeric step holds alive at its peak: the column scales, every live block (the
       // ones this step consumes included), its reserved outputs and the whole staircase stack.
@@ -337,7 +348,7 @@ Status SparseQr::eliminate(const LinearSystem& system, const Ordering& ordering,
       // to where the block's columns go in the stack).
       auto forEachRow = [&](auto&& visit) {
         if (damped)
-          for (std::uint32_t j = 0; j < dv; ++j) visit(nullptr, j);
+          for (std::uint32_t j = 0; j < dv; ++j) visit(nullptr, j, nullptr);
         for (std::int32_t ref = head_[v]; ref != -1; ref = next_[ref]) {
           const RowBlock block = rowBlock(ref);
           for (std::uint32_t k = 0, fc = 0; k < block.num_keys; ++k) {
@@ -348,7 +359,12 @@ Status SparseQr::eliminate(const LinearSystem& system, const Ordering& ordering,
           block_is_contiguous = true;
           for (std::uint32_t c = 1; c < block.cols && block_is_contiguous; ++c)
             block_is_contiguous = column_map[c] == column_map[c - 1] + 1;
-          for (std::uint32_t r = 0; r < block.rows; ++r) visit(&block, r);
+          // A pending factor's rows are packed (each from its lead); an original factor's are not.
+          const Scalar* row = block.data;
+          for (std::uint32_t r = 0; r < block.rows; ++r) {
+            visit(&block, r, row);
+            row += block.leads != nullptr ? block.cols - block.leads[r] + 1 : block.cols + 1;
+          }
         }
       };
       // A row's leading column. An original factor's rows are taken as dense over their keys, so
@@ -363,29 +379,30 @@ Status SparseQr::eliminate(const LinearSystem& system, const Ordering& ordering,
           if (column_[block->keys[k]] < best) best = column_[block->keys[k]];
         return best;
       };
-      auto placeRow = [&](const RowBlock* block, std::uint32_t r, std::uint32_t dest) {
+      auto placeRow = [&](const RowBlock* block, std::uint32_t r, const Scalar* row, std::uint32_t dest) {
         Scalar* dst = M + static_cast<std::size_t>(dest) * width;
         if (block == nullptr) {
           dst[r] = damping[system.offset(v) + r];
           return;
         }
-        const Scalar* row = block->data + static_cast<std::size_t>(r) * (block->cols + 1);
-        // A pending factor's row is zero before its lead (and the stack is zeroed already); when
-        // its columns land side by side in the stack, the row is one contiguous copy.
+        // A pending factor's row is zero before its lead (and the stack is zeroed already) and
+        // stored from there; when its columns land side by side in the stack, the row is one
+        // contiguous copy.
         const std::uint32_t first = block->leads != nullptr ? block->leads[r] : 0;
+        const Scalar* from = row - first;  // from[c] is column c, for c >= first
         if (first < block->cols) {
           if (block_is_contiguous) {
-            std::memcpy(dst + column_map[first], row + first, sizeof(Scalar) * (block->cols - first));
+            std::memcpy(dst + column_map[first], row, sizeof(Scalar) * (block->cols - first));
           } else {
-            for (std::uint32_t c = first; c < block->cols; ++c) dst[column_map[c]] = row[c];
+            for (std::uint32_t c = first; c < block->cols; ++c) dst[column_map[c]] = from[c];
           }
         }
-        dst[n] = row[block->cols];
+        dst[n] = from[block->cols];
       };
       if (staircase) {
         for (std::uint32_t c = 0; c < width; ++c) row_end[c] = 0;
         std::uint32_t src = 0;
-        forEachRow([&](const RowBlock* block, std::uint32_t r) {
+        forEachRow([&](const RowBlock* block, std::uint32_t r, const Scalar*) {
           lead[src] = leadingColumn(block, r);
           ++row_end[lead[src]];
           ++src;
@@ -398,14 +415,14 @@ Status SparseQr::eliminate(const LinearSystem& system, const Ordering& ordering,
           total += count;
         }
         src = 0;
-        forEachRow([&](const RowBlock* block, std::uint32_t r) {
-          placeRow(block, r, static_cast<std::uint32_t>(row_end[lead[src++]]++));
+        forEachRow([&](const RowBlock* block, std::uint32_t r, const Scalar* row) {
+          placeRow(block, r, row, static_cast<std::uint32_t>(row_end[lead[src++]]++));
         });
         filled = rows_total;
       } else {
-        forEachRow([&](const RowBlock* block, std::uint32_t r) {
+        forEachRow([&](const RowBlock* block, std::uint32_t r, const Scalar* row) {
           if (filled == stack_rows) compress();
-          placeRow(block, r, filled++);
+          placeRow(block, r, row, filled++);
         });
       }
 
@@ -430,7 +447,7 @@ Status SparseQr::eliminate(const LinearSystem& system, const Ordering& ordering,
 
     // 5. Keep the conditional (rows 0..dv-1), row-major.
     Block& cond = conditionals_[v];
-    Status status = allocateBlock(1 + ns, dv, n, workspace_bytes_ - stack_offset, &cond);
+    Status status = allocateBlock(1 + ns, dv, n, false, workspace_bytes_ - stack_offset, &cond);
     if (status != Status::kOk) {
       clearColumns();
       return status;
@@ -448,7 +465,7 @@ Status SparseQr::eliminate(const LinearSystem& system, const Ordering& ordering,
     if (out_rows > 0) {
       const std::uint32_t c_idx = num_contributions_++;
       Block& contrib = contributions_[c_idx];
-      status = allocateBlock(ns, out_rows, n - dv, workspace_bytes_ - stack_offset, &contrib);
+      status = allocateBlock(ns, out_rows, n - dv, true, workspace_bytes_ - stack_offset, &contrib);
       if (status != Status::kOk) {
         clearColumns();
         return status;
@@ -464,12 +481,17 @@ Status SparseQr::eliminate(const LinearSystem& system, const Ordering& ordering,
         for (std::uint32_t r = found; r < out_rows; ++r) leads[r] = n - dv;
         for (std::uint32_t c = dv; c < n; ++c)
           if (pivot_of_column[c] >= static_cast<int>(dv)) leads[pivot_of_column[c] - static_cast<int>(dv)] = c - dv;
+        // Packed: row r from its lead to the right-hand side; zero rows hold their rhs (0) only.
         Scalar* data = blockData(contrib);
-        for (std::uint32_t r = 0; r < found; ++r)
-          std::memcpy(data + static_cast<std::size_t>(r) * cw, M + static_cast<std::size_t>(dv + r) * width + dv,
-                      sizeof(Scalar) * cw);
-        for (std::size_t i = static_cast<std::size_t>(found) * cw; i < static_cast<std::size_t>(out_rows) * cw; ++i)
-          data[i] = 0;
+        for (std::uint32_t r = 0; r < out_rows; ++r) {
+          const std::uint32_t length = cw - leads[r];
+          if (r < found) {
+            std::memcpy(data, M + static_cast<std::size_t>(dv + r) * width + dv + leads[r], sizeof(Scalar) * length);
+          } else {
+            data[0] = 0;
+          }
+          data += length;
+        }
       }
       const VarIndex owner = separator_[0];
       const std::int32_t ref = first_contribution + static_cast<std::int32_t>(c_idx);

@@ -79,7 +79,7 @@ std::uint64_t chainWorkspaceBound(const Config& c) {
   const std::uint32_t n_pose = static_cast<std::uint32_t>(6 + 2 * L);  // pose, next pose, landmarks
   const std::uint32_t pending_rows = n_pose - 3;
   const std::uint64_t pose_cond = linear::SparseQr::conditionalBytes(2 + Lu, 3, n_pose);
-  const std::uint64_t pose_pending = linear::SparseQr::conditionalBytes(1 + Lu, pending_rows, pending_rows);
+  const std::uint64_t pose_pending = linear::SparseQr::pendingBytes(1 + Lu, pending_rows, pending_rows);
   std::uint64_t peak = 0;
   const std::uint64_t scales = linear::SparseQr::columnScaleBytes(totalDim(c));
   for (int first = 1; first >= 0; --first) {  // pose 0 (no pending factor in, the prior) and the rest
@@ -96,14 +96,14 @@ std::uint64_t chainWorkspaceBound(const Config& c) {
   // Landmark steps: the last pose's pending factor (at most 2L rows over the L landmarks) feeds
   // the first; each passes at most as many rows as it has separator columns.
   std::uint64_t conds = std::uint64_t(c.max_poses) * pose_cond;
-  std::uint64_t in_bytes = linear::SparseQr::conditionalBytes(Lu, static_cast<std::uint32_t>(2 * L), static_cast<std::uint32_t>(2 * L));
+  std::uint64_t in_bytes = linear::SparseQr::pendingBytes(Lu, static_cast<std::uint32_t>(2 * L), static_cast<std::uint32_t>(2 * L));
   std::uint64_t in_rows = 2 * L;
   for (std::uint32_t k = 0; k < Lu; ++k) {
     const std::uint32_t n = 2 * (Lu - k);
     const std::uint64_t rows = 2 + in_rows;
     const std::uint32_t out_rows = static_cast<std::uint32_t>(minU64(rows, n) - 2);
     const std::uint64_t cond = linear::SparseQr::conditionalBytes(Lu - k, 2, n);
-    const std::uint64_t out = out_rows > 0 ? linear::SparseQr::conditionalBytes(Lu - k - 1, out_rows, n - 2) : 0;
+    const std::uint64_t out = out_rows > 0 ? linear::SparseQr::pendingBytes(Lu - k - 1, out_rows, n - 2) : 0;
     peak = maxU64(peak, scales + conds + in_bytes + cond + out + linear::SparseQr::stackBytes(static_cast<std::uint32_t>(rows), n));
     conds += cond;
     in_bytes = out;
@@ -319,6 +319,7 @@ Status LocalMap::beginPhase() {
 
 void LocalMap::endPhase() {
   const std::size_t live = phase_layout_bytes_ + solver_.workspaceHighWater();
+  if (solver_.workspaceHighWater() > solver_high_water_) solver_high_water_ = solver_.workspaceHighWater();
   scratch().recordPeak(live);
   if (live > scratch_high_water_) scratch_high_water_ = live;
 }

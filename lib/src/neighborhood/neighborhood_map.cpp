@@ -46,7 +46,7 @@ std::uint64_t NeighborhoodMap::fallbackWorkspaceBound(const NeighborhoodConfig& 
   const std::uint64_t L = landmarkCapacity(config);
   const std::uint32_t graph_cols = static_cast<std::uint32_t>(3 + 2 * m);
   const std::uint64_t scales = linear::SparseQr::columnScaleBytes(static_cast<std::uint32_t>(3 * K + 2 * L));
-  const std::uint64_t pending = linear::SparseQr::conditionalBytes(static_cast<std::uint32_t>(m + 1), graph_cols, graph_cols);
+  const std::uint64_t pending = linear::SparseQr::pendingBytes(static_cast<std::uint32_t>(m + 1), graph_cols, graph_cols);
   std::uint64_t peak = 0;
   // Private steps: blocks of up to kMaxBlockLandmarks landmarks (linear_system's dim limit).
   const std::uint64_t per_block = 2 * 127;
@@ -74,7 +74,7 @@ std::uint64_t NeighborhoodMap::fallbackWorkspaceBound(const NeighborhoodConfig& 
     // Pending factors: rows over at most n + 1 scalars each, at most K of them (alignment per block).
     const std::uint64_t alive = sizeof(Scalar) * (n + 1) * in_rows + K * (3 * 16 + 4 * (vars + 1) + 4 * in_rows / K + 16);
     const std::uint64_t cond = linear::SparseQr::conditionalBytes(static_cast<std::uint32_t>(vars), static_cast<std::uint32_t>(dv), static_cast<std::uint32_t>(n));
-    const std::uint64_t out = n > dv ? linear::SparseQr::conditionalBytes(static_cast<std::uint32_t>(vars - 1), static_cast<std::uint32_t>(n - dv), static_cast<std::uint32_t>(n - dv)) : 0;
+    const std::uint64_t out = n > dv ? linear::SparseQr::pendingBytes(static_cast<std::uint32_t>(vars - 1), static_cast<std::uint32_t>(n - dv), static_cast<std::uint32_t>(n - dv)) : 0;
     const std::uint64_t rows = dv + in_rows;
     const std::uint64_t stack_rows = minU64(rows, n + maxU64(graph_cols, n) + dv);
     peak = maxU64(peak, scales + conds + alive + cond + out + linear::SparseQr::stackBytes(static_cast<std::uint32_t>(stack_rows), static_cast<std::uint32_t>(n)));
@@ -238,6 +238,7 @@ Status NeighborhoodMap::beginPhase() {
 
 void NeighborhoodMap::endPhase() {
   const std::size_t live = phase_layout_bytes_ + solver_.workspaceHighWater();
+  if (solver_.workspaceHighWater() > solver_high_water_) solver_high_water_ = solver_.workspaceHighWater();
   scratch().recordPeak(live);
   if (live > scratch_high_water_) scratch_high_water_ = live;
 }

@@ -50,12 +50,14 @@ class SparseQr {
  public:
   /// The pieces a workspace is made of, for bounds derived from capacities (docs/memory.md):
   /// the column scales of `total_dim` unknowns; a conditional or pending factor of `num_keys`
-  /// variables, `rows` rows and `cols` columns; the dense stack of `rows` rows over `columns`
+  /// variables, `rows` rows and `cols` columns (stored dense); the dense stack of `rows` rows over `columns`
   /// variable columns (with its per-row and per-column bookkeeping).
   /// 64-bit so that bounds over large capacities cannot wrap on 32-bit targets.
   static std::uint64_t columnScaleBytes(std::uint32_t total_dim);
   static std::uint64_t conditionalBytes(std::uint32_t num_keys, std::uint32_t rows, std::uint32_t cols);
   static std::uint64_t stackBytes(std::uint32_t rows, std::uint32_t columns);
+  /// A pending factor (upper trapezoidal, stored packed) of at most `rows` <= `cols` rows.
+  static std::uint64_t pendingBytes(std::uint32_t num_keys, std::uint32_t rows, std::uint32_t cols);
 
   static std::size_t requiredBytes(const SparseQrCapacity& capacity);
   Status init(Arena& arena, const SparseQrCapacity& capacity);
@@ -106,12 +108,13 @@ class SparseQr {
     std::uint32_t rows = 0;
     std::uint32_t cols = 0;
     std::uint8_t alive = 0;
+    std::uint8_t packed = 0;  // a pending factor: rows stored from their leads
   };
   const VarIndex* blockKeys(const Block& b) const;
   std::uint32_t* blockLeads(const Block& b) const;
   Scalar* blockData(const Block& b) const;
-  static std::uint64_t blockBytes(std::uint32_t num_keys, std::uint32_t rows, std::uint32_t cols);
-  Status allocateBlock(std::uint32_t num_keys, std::uint32_t rows, std::uint32_t cols,
+  static std::uint64_t blockBytes(std::uint32_t num_keys, std::uint32_t rows, std::uint32_t cols, bool packed);
+  Status allocateBlock(std::uint32_t num_keys, std::uint32_t rows, std::uint32_t cols, bool packed,
                        std::size_t reserved_top, Block* out);
   void release(Block& block);
   void compact();

@@ -130,9 +130,9 @@ class LocalMap {
   const MarginalPrior& marginalPrior() const { return prior_; }
 
   /// Bytes of the caller memory in use (persistent and scratch), and the solver workspace's live
-  /// high-water mark in the last solve.
+  /// high-water mark over every solve so far.
   std::size_t bytesUsed() const { return bytes_used_; }
-  std::size_t solverWorkspaceHighWater() const { return solver_.workspaceHighWater(); }
+  std::size_t solverWorkspaceHighWater() const { return solver_high_water_; }
   /// The largest live scratch use of any solve so far (layout plus the workspace's live peak).
   std::size_t scratchHighWater() const { return scratch_high_water_; }
   /// Solves whose minimum-degree ordering did not fit the workspace and ran on the chain ordering.
@@ -171,6 +171,7 @@ class LocalMap {
   Scratch* external_scratch_ = nullptr;  // a shared one (Robot)
   std::size_t phase_layout_bytes_ = 0;
   std::size_t scratch_high_water_ = 0;
+  std::size_t solver_high_water_ = 0;  // the largest solver live peak of any phase
   std::uint32_t chain_fallbacks_ = 0;
   // Persistent.
   geometry::Pose2* poses_ = nullptr;  // poses_[w]: pose firstPose() + w

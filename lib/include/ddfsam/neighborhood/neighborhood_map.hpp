@@ -151,7 +151,7 @@ class NeighborhoodMap {
 
   /// Bytes of the caller buffer in use, and the solver workspace's high-water mark.
   std::size_t bytesUsed() const { return bytes_used_; }
-  std::size_t solverWorkspaceHighWater() const { return solver_.workspaceHighWater(); }
+  std::size_t solverWorkspaceHighWater() const { return solver_high_water_; }
   /// The largest live scratch use of any solve or covariance query so far.
   std::size_t scratchHighWater() const { return scratch_high_water_; }
   /// Solves whose minimum-degree ordering did not fit the workspace and ran on the fallback one.
@@ -197,6 +197,7 @@ class NeighborhoodMap {
   std::uint32_t phase_epoch_ = 0;        // the scratch epoch of the last phase
   std::size_t phase_layout_bytes_ = 0;
   std::size_t scratch_high_water_ = 0;
+  std::size_t solver_high_water_ = 0;  // the largest solver live peak of any phase
   std::uint32_t fallbacks_ = 0;
   std::uint32_t num_frame_variables_ = 0;   // variables [0, this) are frames,
   std::uint32_t first_shared_variable_ = 0;  // [frames, this) private blocks, the rest shared
