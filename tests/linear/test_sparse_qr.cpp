@@ -1190,3 +1190,37 @@ TEST_CASE("SparseQr: the counting mode equals the live peak of the factorization
     }
   }
 }
+
+TEST_CASE("SparseQr: compressing stacks give the same damped solution as the staircase", "[linear][sparse_qr][memory]") {
+  std::mt19937 rng(78);
+  for (int trial = 0; trial < 4; ++trial) {
+    const ProblemSpec p = trial < 2 ? slamProblem(rng, 12, 20) : randomProblem(rng, 16, 60);
+    System sys;
+    REQUIRE(sys.build(p) == Status::kOk);
+    const std::uint32_t nv = static_cast<std::uint32_t>(p.dims.size());
+    std::vector<Scalar> damping(p.totalDim(), Scalar(0.1));
+    for (OrderKind kind : {OrderKind::kNatural, OrderKind::kMinimumDegree}) {
+      Orderer orderer(nv);
+      makeOrdering(kind, p, sys.system, orderer, rng);
+      Solver counter;
+      REQUIRE(counter.init(p, 1 << 16) == Status::kOk);
+      std::size_t counted = 0;
+      REQUIRE(counter.qr.countWorkspace(sys.system, orderer.ordering, true, &counted) == Status::kOk);
+      Solver roomy;
+      REQUIRE(roomy.init(p, counted) == Status::kOk);
+      REQUIRE(roomy.qr.factorize(sys.system, orderer.ordering, damping.data()) == Status::kOk);
+      const VectorXd ref = solveX(roomy.qr, p.totalDim());
+      for (std::size_t bytes = counted - 16; bytes > counted / 4; bytes = bytes * 97 / 100) {
+        INFO("trial " << trial << ", " << name(kind) << ", workspace " << bytes << " of " << counted);
+        Solver tight;
+        REQUIRE(tight.init(p, bytes) == Status::kOk);
+        const Status st = tight.qr.factorize(sys.system, orderer.ordering, damping.data());
+        if (st == Status::kOutOfMemory) break;
+        REQUIRE(st == Status::kOk);
+        CHECK(relErr(solveX(tight.qr, p.totalDim()), ref) <= kTol);
+        CHECK(std::abs(tight.qr.residualSquaredNorm() - roomy.qr.residualSquaredNorm()) <=
+              kTol * (1 + roomy.qr.residualSquaredNorm()));
+      }
+    }
+  }
+}
