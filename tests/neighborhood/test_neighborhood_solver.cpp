@@ -357,3 +357,44 @@ TEST_CASE("With exact condensed graphs of a linear problem the neighbourhood sol
     CHECK(owned.map.frameOf(robot_ids[r]).value().equals(dense, Scalar(tolerance)));
   }
 }
+
+TEST_CASE("NeighborhoodMap: teams that fill every capacity solve in exactly requiredBytes, as with a roomy workspace",
+          "[neighborhood][memory]") {
+  std::mt19937 rng(31);
+  const int robots = 5;
+  const int per_robot = 24;
+  // Overlap patterns: everyone sees the same landmarks; consecutive robots share half; each pair
+  // of consecutive robots shares only 3 (nearly all private).
+  for (int step : {0, per_robot / 2, per_robot - 3}) {
+    RandomTeam team = makeRandomTeam(rng, robots, per_robot, step);
+    const int distinct = step * (robots - 1) + per_robot;
+    for (std::uint32_t hood_landmarks : {0u, static_cast<std::uint32_t>(distinct)}) {
+      INFO("step " << step << ", neighbourhood landmarks " << hood_landmarks);
+      neighborhood::NeighborhoodConfig config = configFor(team, per_robot);
+      config.max_landmarks = hood_landmarks;
+      neighborhood::NeighborhoodConfig roomy_config = config;
+      roomy_config.solver_workspace_bytes = std::size_t(32) << 20;
+      test::OwnedNeighborhood exact(config);
+      test::OwnedNeighborhood roomy(roomy_config);
+      CHECK(exact.buffer.size() == neighborhood::NeighborhoodMap::requiredBytes(config));
+      for (auto& g : team.graphs) {
+        REQUIRE(exact.map.addGraph(g->graph) == Status::kOk);
+        REQUIRE(roomy.map.addGraph(g->graph) == Status::kOk);
+      }
+      REQUIRE(exact.map.solve() == Status::kOk);
+      REQUIRE(roomy.map.solve() == Status::kOk);
+      CHECK(roomy.map.orderingFallbacks() == 0);
+      CHECK(exact.map.scratchHighWater() <= neighborhood::NeighborhoodMap::scratchBytes(config));
+      REQUIRE(exact.map.numLandmarks() == roomy.map.numLandmarks());
+      const Scalar tol = sizeof(Scalar) == 4 ? Scalar(1e-3) : Scalar(1e-8);
+      for (std::uint32_t k = 0; k < exact.map.numLandmarks(); ++k) {
+        CHECK(std::abs(exact.map.landmarkAt(k).x - roomy.map.landmarkAt(k).x) <= tol);
+        CHECK(std::abs(exact.map.landmarkAt(k).y - roomy.map.landmarkAt(k).y) <= tol);
+      }
+      Mat2 a, b;
+      REQUIRE(exact.map.landmarkCovariance(exact.map.landmarkId(0), &a) == Status::kOk);
+      REQUIRE(roomy.map.landmarkCovariance(roomy.map.landmarkId(0), &b) == Status::kOk);
+      CHECK(std::abs(a(0, 0) - b(0, 0)) <= tol * std::abs(b(0, 0)) * 100);
+    }
+  }
+}

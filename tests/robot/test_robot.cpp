@@ -134,3 +134,65 @@ TEST_CASE("Robot requiredBytes is exact and bad configurations are refused", "[r
   CHECK(uninitialized.tick(0, Span<std::uint8_t>(out, sizeof out), &written) == Status::kNotInitialized);
   CHECK(uninitialized.share(0) == Status::kNotInitialized);
 }
+
+TEST_CASE("Robot: one scratch for every phase, placement in two regions, and covariances across phases",
+          "[robot][memory]") {
+  const sim::Scenario scenario = smallTeam();
+  RobotFootprint f;
+  const RobotConfig config0 = configFor(scenario, 0);
+  REQUIRE(Robot::footprint(config0, &f) == Status::kOk);
+  // The scratch is the larger phase, not the sum; the total is what requiredBytes says.
+  CHECK(f.scratch >= std::max(f.local_scratch, f.neighborhood_scratch));
+  CHECK(f.scratch < f.local_scratch + f.neighborhood_scratch);
+  CHECK(f.total == f.persistent + f.scratch);
+  CHECK(f.total == Robot::requiredBytes(config0));
+  CHECK(f.persistent >= f.local_persistent + f.protocol + f.neighborhood_persistent + f.graphs);
+
+  // Robot 0 placed in two separate regions of exactly persistentBytes and scratchBytes; the others
+  // in one buffer each.
+  std::vector<unsigned char> persistent(Robot::persistentBytes(config0));
+  std::vector<unsigned char> scratch(Robot::scratchBytes(config0));
+  Robot placed;
+  CHECK(placed.init(config0, persistent.data(), persistent.size(), scratch.data(), scratch.size() - 1) ==
+        Status::kOutOfMemory);
+  REQUIRE(placed.init(config0, persistent.data(), persistent.size(), scratch.data(), scratch.size()) == Status::kOk);
+  std::string why;
+  REQUIRE(sim::loadRobotIntoLocalMap(scenario.robots[0], placed.localMap(), &why) == Status::kOk);
+  REQUIRE(placed.share(1000) == Status::kOk);
+  std::vector<std::unique_ptr<OwnedRobot>> others;
+  for (std::size_t r = 1; r < scenario.robots.size(); ++r) {
+    others.push_back(std::make_unique<OwnedRobot>(configFor(scenario, r)));
+    REQUIRE(sim::loadRobotIntoLocalMap(scenario.robots[r], others.back()->robot.localMap(), &why) == Status::kOk);
+    REQUIRE(others.back()->robot.share(1000) == Status::kOk);
+  }
+  // Direct exchange: every robot hears every other.
+  std::vector<std::uint8_t> buffer(512);
+  for (std::uint64_t now = 1000; now < 3001000; now += 10000) {
+    std::vector<Robot*> all = {&placed};
+    for (auto& o : others) all.push_back(&o->robot);
+    for (Robot* from : all) {
+      while (true) {
+        std::size_t written = 0;
+        REQUIRE(from->tick(now, Span<std::uint8_t>(buffer.data(), buffer.size()), &written) == Status::kOk);
+        if (written == 0) break;
+        for (Robot* to : all)
+          if (to != from) REQUIRE(to->onMessage(Span<const std::uint8_t>(buffer.data(), written), now) == Status::kOk);
+      }
+    }
+  }
+  REQUIRE(placed.refreshNeighborhood() == Status::kOk);
+  const neighborhood::NeighborhoodMap& map = placed.neighborhoodMap();
+  CHECK(map.summary().graphs_fused == 3);
+  const LandmarkId id = map.landmarkId(0);
+  Mat2 before, after;
+  REQUIRE(const_cast<neighborhood::NeighborhoodMap&>(map).landmarkCovariance(id, &before) == Status::kOk);
+  // A local phase takes the same scratch: the neighbourhood's factorization there is gone, and the
+  // next covariance query rebuilds it at the same solution.
+  REQUIRE(placed.optimizeLocal() == Status::kOk);
+  REQUIRE(const_cast<neighborhood::NeighborhoodMap&>(map).landmarkCovariance(id, &after) == Status::kOk);
+  CHECK(after(0, 0) == Approx(before(0, 0)).epsilon(1e-6));
+  CHECK(after(0, 1) == Approx(before(0, 1)).epsilon(1e-6).margin(1e-12));
+  CHECK(after(1, 1) == Approx(before(1, 1)).epsilon(1e-6));
+  CHECK(placed.scratchHighWater() > 0);
+  CHECK(placed.scratchHighWater() <= Robot::scratchBytes(config0));
+}

@@ -47,36 +47,45 @@ std::uint64_t NeighborhoodMap::fallbackWorkspaceBound(const NeighborhoodConfig& 
   const std::uint32_t graph_cols = static_cast<std::uint32_t>(3 + 2 * m);
   const std::uint64_t scales = linear::SparseQr::columnScaleBytes(static_cast<std::uint32_t>(3 * K + 2 * L));
   const std::uint64_t pending = linear::SparseQr::pendingBytes(static_cast<std::uint32_t>(m + 1), graph_cols, graph_cols);
+  const std::uint64_t key_bytes = 4 * (m + 2) + 16;  // a block's keys, aligned
   std::uint64_t peak = 0;
-  // Private steps: blocks of up to kMaxBlockLandmarks landmarks (linear_system's dim limit).
+  // Private steps. Every private landmark is one of the L distinct ones: their conditionals hold
+  // at most 2 min(L, K m) rows of at most 3 + 2m + 1 scalars, in at most K ceil(m / 127) blocks.
   const std::uint64_t per_block = 2 * 127;
-  std::uint64_t graph_conds = 0;
-  for (std::uint64_t left = 2 * m; left > 0;) {
-    const std::uint64_t d = minU64(left, per_block);
-    graph_conds += linear::SparseQr::conditionalBytes(static_cast<std::uint32_t>(m + 1), static_cast<std::uint32_t>(d), graph_cols);
-    left -= d;
-  }
+  const std::uint64_t private_rows = 2 * minU64(L, K * m);
+  const std::uint64_t blocks = K * ((m + 126) / 127);
+  const std::uint64_t private_conds =
+      sizeof(Scalar) * private_rows * (graph_cols + 1) + blocks * (key_bytes + 4 * per_block + 3 * 16);
   {
     const std::uint64_t rows = per_block + 2 * m + graph_cols;  // damping, the graph, a pending factor
     const std::uint64_t stack_rows = minU64(rows, graph_cols + maxU64(2 * m, graph_cols) + per_block);
-    peak = scales + K * graph_conds + (K + 1) * pending + linear::SparseQr::stackBytes(static_cast<std::uint32_t>(stack_rows), graph_cols);
+    peak = scales + private_conds + (K + 1) * pending +
+           linear::SparseQr::stackBytes(static_cast<std::uint32_t>(stack_rows), graph_cols);
   }
-  // Shared steps.
+  // Shared steps: at most S shared landmarks (each in two graphs or more, all distinct).
   const std::uint64_t S = minU64(L, K * m / 2);
   const std::uint64_t frames = K > 0 ? K - 1 : 0;
   const std::uint64_t D = 3 * frames + 2 * S;
-  const std::uint64_t pending_rows = K * graph_cols;
-  std::uint64_t conds = K * graph_conds;
+  const std::uint64_t w = 3 + 2 * minU64(m, S);  // columns one graph brings to the shared phase
+  std::uint64_t conds = private_conds;
   std::uint64_t n = D, vars = frames + S;
   for (std::uint64_t v = 0; v < frames + S; ++v) {
     const std::uint64_t dv = v < frames ? 3 : 2;
-    const std::uint64_t in_rows = minU64(pending_rows, K * n);
-    // Pending factors: rows over at most n + 1 scalars each, at most K of them (alignment per block).
-    const std::uint64_t alive = sizeof(Scalar) * (n + 1) * in_rows + K * (3 * 16 + 4 * (vars + 1) + 4 * in_rows / K + 16);
+    // The pending factors alive descend from disjoint groups of the K graphs; one from g graphs
+    // has at most c = min(n, g w) columns and as many rows, c (c + 1) scalars at most. The worst
+    // grouping: g graphs per factor, K / g of them (the largest over g).
+    std::uint64_t alive = 0;
+    for (std::uint64_t g = 1; g <= K; ++g) {
+      const std::uint64_t c = minU64(n, g * w);
+      const std::uint64_t groups = K / g;
+      const std::uint64_t rest = minU64(n, (K % g) * w);
+      alive = maxU64(alive, sizeof(Scalar) * (groups * c * (c + 1) + rest * (rest + 1)));
+    }
+    alive += K * (key_bytes + 4 * n + 3 * 16);
     const std::uint64_t cond = linear::SparseQr::conditionalBytes(static_cast<std::uint32_t>(vars), static_cast<std::uint32_t>(dv), static_cast<std::uint32_t>(n));
     const std::uint64_t out = n > dv ? linear::SparseQr::pendingBytes(static_cast<std::uint32_t>(vars - 1), static_cast<std::uint32_t>(n - dv), static_cast<std::uint32_t>(n - dv)) : 0;
-    const std::uint64_t rows = dv + in_rows;
-    const std::uint64_t stack_rows = minU64(rows, n + maxU64(graph_cols, n) + dv);
+    const std::uint64_t rows = dv + minU64(K * w, K * n);
+    const std::uint64_t stack_rows = minU64(rows, n + maxU64(w, n) + dv);
     peak = maxU64(peak, scales + conds + alive + cond + out + linear::SparseQr::stackBytes(static_cast<std::uint32_t>(stack_rows), static_cast<std::uint32_t>(n)));
     conds += cond;
     n -= dv;
