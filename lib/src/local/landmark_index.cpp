@@ -48,4 +48,44 @@ Status LandmarkIndex::insert(LandmarkId id, std::uint32_t slot) {
   return Status::kOk;
 }
 
+Status LandmarkIndex::update(LandmarkId id, std::uint32_t slot) {
+  if (buckets_ == 0) return Status::kNotInitialized;
+  if (slot >= 0xFFFFu) return Status::kInvalidArgument;
+  for (std::uint32_t b = bucket(id);; b = (b + 1) & (buckets_ - 1)) {
+    if (slots_[b] == 0) return Status::kNotFound;
+    if (ids_[b] == id) {
+      slots_[b] = static_cast<std::uint16_t>(slot + 1);
+      return Status::kOk;
+    }
+  }
+}
+
+// Linear probing without tombstones: after emptying a bucket, every later entry of the same run
+// whose home is not between the hole and itself moves back into the hole, so no probe sequence
+// ever meets a gap before its key.
+Status LandmarkIndex::remove(LandmarkId id) {
+  if (buckets_ == 0) return Status::kNotInitialized;
+  const std::uint32_t mask = buckets_ - 1;
+  std::uint32_t hole = bucket(id);
+  for (;; hole = (hole + 1) & mask) {
+    if (slots_[hole] == 0) return Status::kNotFound;
+    if (ids_[hole] == id) break;
+  }
+  slots_[hole] = 0;
+  --size_;
+  for (std::uint32_t j = (hole + 1) & mask; slots_[j] != 0; j = (j + 1) & mask) {
+    const std::uint32_t home = bucket(ids_[j]);
+    // Distances along the probe direction: the entry may fill the hole unless its home lies in
+    // (hole, j].
+    const std::uint32_t from_home = (j - home) & mask, from_hole = (j - hole) & mask;
+    if (from_home >= from_hole) {
+      ids_[hole] = ids_[j];
+      slots_[hole] = slots_[j];
+      slots_[j] = 0;
+      hole = j;
+    }
+  }
+  return Status::kOk;
+}
+
 }  // namespace ddfsam::local

@@ -180,6 +180,7 @@ Status LocalMap::layOutPersistent(Arena& arena, const Config& config) {
   odometry_ = arena.allocate<factors::BetweenPose2>(config.max_poses);
   measurements_ = arena.allocate<Measurement>(config.max_measurements);
   pose_measurements_ = arena.allocate<std::uint32_t>(config.max_poses);
+  last_seen_ = arena.allocate<PoseIndex>(config.max_landmarks);
   pose_variable_ = arena.allocate<std::uint32_t>(config.max_poses);
   landmark_variable_ = arena.allocate<std::uint32_t>(config.max_landmarks);
   variable_dims_ = arena.allocate<std::uint8_t>(nv);
@@ -382,10 +383,14 @@ Status LocalMap::addBearingRange(PoseIndex pose, LandmarkId id, Scalar bearing, 
     return Status::kCapacityExceeded;
   std::uint32_t slot = index_.find(id);
   if (slot == LandmarkIndex::kAbsent) {
-    if (num_landmarks_ == config_.max_landmarks) return Status::kCapacityExceeded;
+    if (num_landmarks_ == config_.max_landmarks) {
+      if (!config_.sliding_window || !config_.retire_landmarks || num_landmarks_ == 0) return Status::kCapacityExceeded;
+      DDF_TRY(retireLandmark());  // all or nothing; nothing below can fail
+    }
     slot = num_landmarks_;
     DDF_TRY(index_.insert(id, slot));
     landmark_ids_[slot] = id;
+    last_seen_[slot] = pose;
     landmarks_[slot] = factor.landmarkFrom(poses_[pose - first_pose_]);
     landmark_variable_[slot] = num_variables_;
     variable_item_[num_variables_] = slot;
@@ -393,6 +398,7 @@ Status LocalMap::addBearingRange(PoseIndex pose, LandmarkId id, Scalar bearing, 
     ++num_landmarks_;
   }
   measurements_[num_measurements_++] = Measurement{pose, slot, factor};
+  if (pose > last_seen_[slot]) last_seen_[slot] = pose;
   ++of_pose;
   return Status::kOk;
 }
@@ -486,6 +492,97 @@ Status LocalMap::marginalizeOldest() {
   ++first_pose_;
   --num_poses_;
   return Status::kOk;
+}
+
+// Retires the landmark observed longest ago among those no measurement in the window references
+// (ties: the lowest slot). Such a landmark's only factor is the prior, which is linear in its
+// block (a plain difference from x0), so marginalizing it out of the prior is exact: the prior's
+// columns are reordered with it first and re-triangularized (a small system eliminated in
+// natural order), and the rows of the other variables are the new prior, at the same frozen
+// linearization point. Everything that can fail happens before the first write.
+Status LocalMap::retireLandmark() {
+  DDF_TRY(beginPhase());
+  PhaseEnd phase_end{this};
+  std::uint32_t* referenced = landmark_rank_;  // scratch: per slot, 1 if a measurement uses it
+  for (std::uint32_t k = 0; k < num_landmarks_; ++k) referenced[k] = 0;
+  for (std::uint32_t m = 0; m < num_measurements_; ++m) referenced[measurements_[m].landmark] = 1;
+  std::uint32_t victim = kNoBlock;
+  for (std::uint32_t k = 0; k < num_landmarks_; ++k)
+    if (referenced[k] == 0 && (victim == kNoBlock || last_seen_[k] < last_seen_[victim])) victim = k;
+  if (victim == kNoBlock) return Status::kCapacityExceeded;
+
+  std::uint32_t in_prior = kNoBlock;
+  if (prior_.active())
+    for (std::uint32_t j = 0; j < prior_.numLandmarks(); ++j)
+      if (prior_.landmarkSlot(j) == victim) in_prior = j;
+  if (in_prior != kNoBlock) {
+    // Small system: 0 the victim, 1 the prior's pose, 2.. its other landmarks in list order.
+    const std::uint32_t nl = prior_.numLandmarks();
+    marg_dims_[0] = 2;
+    marg_dims_[1] = 3;
+    for (std::uint32_t j = 0; j + 1 < nl; ++j) marg_dims_[2 + j] = 2;
+    DDF_TRY(system_.setVariables(Span<const std::uint8_t>(marg_dims_, 1 + nl)));
+    prior_keys_[0] = 1;
+    for (std::uint32_t j = 0; j < nl; ++j)
+      prior_keys_[1 + j] = j == in_prior ? 0 : 2 + (j < in_prior ? j : j - 1);
+    linear::FactorView f;
+    DDF_TRY(system_.addFactor(Span<const linear::VarIndex>(prior_keys_, 1 + nl), prior_.dim(), &f));
+    for (std::uint32_t r = 0; r < prior_.dim(); ++r) {  // at x0 the prior is R (x (-) x0) - d
+      for (std::uint32_t c = 0; c < prior_.dim(); ++c) f.at(r, c) = prior_.R(r, c);
+      f.rhs(r) = prior_.d(r);
+    }
+    DDF_TRY(ordering_.setNatural(1 + nl));
+    DDF_TRY(solver_.factorize(system_, ordering_, nullptr));
+    // Commit. The old prior's landmarks and points, before reset() overwrites them.
+    for (std::uint32_t j = 0, i = 0; j < nl; ++j) {
+      if (j == in_prior) continue;
+      marg_slots_[i] = prior_.landmarkSlot(j);
+      candidate_landmarks_[i++] = prior_.landmarkLinearizationPoint(j);
+    }
+    prior_.reset(prior_.pose(), prior_.poseLinearizationPoint(), nl - 1);
+    for (std::uint32_t i = 0; i + 1 < nl; ++i) prior_.setLandmark(i, marg_slots_[i], candidate_landmarks_[i]);
+    for (linear::VarIndex v = 1; v < 1 + nl; ++v) {
+      copyConditional(
+          solver_.conditional(v), system_, [this](linear::VarIndex u) { return system_.offset(u) - 2; },
+          [this](std::uint32_t row, std::uint32_t col, Scalar value) { prior_.mutableR(row, col) = value; },
+          [this](std::uint32_t row, Scalar value) { prior_.mutableD(row) = value; });
+    }
+    marginalized_cost_ += Scalar(0.5) * solver_.residualSquaredNorm();
+  }
+  removeLandmarkSlot(victim);
+  ++retired_landmarks_;
+  return Status::kOk;
+}
+
+// Removes a landmark no measurement references: its variable (later ones renumber down, order
+// kept) and its slot (the last slot moves into it).
+void LocalMap::removeLandmarkSlot(std::uint32_t slot) {
+  const std::uint32_t v0 = landmark_variable_[slot];
+  for (std::uint32_t v = v0 + 1; v < num_variables_; ++v) {
+    variable_dims_[v - 1] = variable_dims_[v];
+    variable_item_[v - 1] = variable_item_[v];
+  }
+  --num_variables_;
+  for (std::uint32_t w = 0; w < num_poses_; ++w)
+    if (pose_variable_[w] > v0) --pose_variable_[w];
+  for (std::uint32_t k = 0; k < num_landmarks_; ++k)
+    if (landmark_variable_[k] > v0) --landmark_variable_[k];
+  (void)index_.remove(landmark_ids_[slot]);
+  const std::uint32_t last = num_landmarks_ - 1;
+  if (slot != last) {
+    landmarks_[slot] = landmarks_[last];
+    landmark_ids_[slot] = landmark_ids_[last];
+    landmark_variable_[slot] = landmark_variable_[last];
+    last_seen_[slot] = last_seen_[last];
+    variable_item_[landmark_variable_[slot]] = slot;
+    (void)index_.update(landmark_ids_[slot], slot);
+    for (std::uint32_t m = 0; m < num_measurements_; ++m)
+      if (measurements_[m].landmark == last) measurements_[m].landmark = slot;
+    if (prior_.active())
+      for (std::uint32_t j = 0; j < prior_.numLandmarks(); ++j)
+        if (prior_.landmarkSlot(j) == last) prior_.setLandmark(j, slot, prior_.landmarkLinearizationPoint(j));
+  }
+  --num_landmarks_;
 }
 
 Status LocalMap::linearizeAt(linear::LinearSystem& system, const Pose2* poses, const Point2* landmarks,

@@ -39,6 +39,12 @@ struct Config {
   /// max_landmarks. A marginalization that would exceed it fails with kCapacityExceeded (addPose
   /// then changes nothing).
   std::uint32_t max_prior_landmarks = 0;
+  /// Sliding window only: a new landmark that would exceed max_landmarks first retires the
+  /// landmark observed longest ago among those no measurement in the window references any more
+  /// (its information leaves the map: it is marginalized out of the prior, exactly, so the other
+  /// estimates do not change; docs/memory.md says what the team loses). With none to retire, or
+  /// false, the new landmark is kCapacityExceeded. Batch maps never retire.
+  bool retire_landmarks = true;
 };
 
 }  // namespace ddfsam

@@ -19,6 +19,10 @@ class LandmarkIndex {
   std::uint32_t find(LandmarkId id) const;
   /// Records id -> slot; kCapacityExceeded when full, kAlreadyExists if present.
   Status insert(LandmarkId id, std::uint32_t slot);
+  /// Forgets `id` (kNotFound if absent); the other entries keep working (backward-shift deletion).
+  Status remove(LandmarkId id);
+  /// Points a present `id` at another slot (kNotFound if absent).
+  Status update(LandmarkId id, std::uint32_t slot);
   std::uint32_t size() const { return size_; }
   void clear();
 

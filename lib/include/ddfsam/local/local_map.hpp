@@ -78,7 +78,9 @@ class LocalMap {
   Result<PoseIndex> addPose(const geometry::Pose2& odometry, const Mat3& information);
 
   /// Adds a bearing (radians, in the pose's frame) and range (metres, > 0) from pose `pose` to
-  /// landmark `id`. A landmark seen for the first time is initialized from this observation.
+  /// landmark `id`. A landmark seen for the first time is initialized from this observation; on a
+  /// full map a sliding window first retires an unobserved landmark (Config::retire_landmarks;
+  /// the last landmark slot then moves into the retired one's), else kCapacityExceeded.
   /// kNotFound for a pose the map does not hold (never added, or marginalized).
   Status addBearingRange(PoseIndex pose, LandmarkId id, Scalar bearing, Scalar range,
                          Scalar sigma_bearing, Scalar sigma_range);
@@ -137,6 +139,8 @@ class LocalMap {
   std::size_t scratchHighWater() const { return scratch_high_water_; }
   /// Solves whose minimum-degree ordering did not fit the workspace and ran on the chain ordering.
   std::uint32_t chainFallbacks() const { return chain_fallbacks_; }
+  /// Landmarks retired so far (Config::retire_landmarks) to make room for new ones.
+  std::uint32_t retiredLandmarks() const { return retired_landmarks_; }
 
  private:
   friend class LocalProblem;
@@ -164,6 +168,8 @@ class LocalMap {
   Status linearizeAt(linear::LinearSystem& system, const geometry::Pose2* poses, const geometry::Point2* landmarks,
                      Scalar* cost) const;
   Status marginalizeOldest();
+  Status retireLandmark();
+  void removeLandmarkSlot(std::uint32_t slot);
   Scalar costAt(const geometry::Pose2* poses, const geometry::Point2* landmarks) const;
 
   Config config_;
@@ -176,6 +182,8 @@ class LocalMap {
   // Persistent.
   geometry::Pose2* poses_ = nullptr;  // poses_[w]: pose firstPose() + w
   std::uint32_t* pose_measurements_ = nullptr;  // per window position: its measurements
+  PoseIndex* last_seen_ = nullptr;              // per landmark slot: the last pose that observed it
+  std::uint32_t retired_landmarks_ = 0;
   // Scratch (valid during a phase only).
   geometry::Pose2* candidate_poses_ = nullptr;
   geometry::Point2* landmarks_ = nullptr;
