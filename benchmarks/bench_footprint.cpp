@@ -150,6 +150,7 @@ struct RobotFigures {
   std::uint32_t measurements_peak = 0;     // most measurements the local map held
   std::uint32_t neighborhood_landmarks = 0;  // at the last refresh
   std::uint32_t graphs_fused = 0;
+  std::size_t blob_bytes_max = 0;          // its largest own blob (a slot holds encodedSize(landmarks))
   std::uint32_t shares_ok = 0;
   std::uint32_t refreshes_ok = 0;
   std::uint32_t blobs_accepted = 0;
@@ -290,6 +291,7 @@ bool runMission(const Case& c, std::uint32_t neighborhood_landmarks, const Missi
       const Status st = team[r]->robot.share(now);
       note(out, team[r]->data->id, k, "share", st);
       if (st == Status::kOk) ++figures[r].shares_ok;
+      figures[r].blob_bytes_max = std::max(figures[r].blob_bytes_max, team[r]->robot.ownBlobBytes());
     }
     exchange(team, &now, k, out);
     for (std::size_t r = 0; r < team.size(); ++r) {
@@ -360,6 +362,9 @@ void printFootprint(const Variant& v) {
               "bound %zu\n",
               f.local_scratch - v.local_workspace_bound, v.local_workspace_bound,
               f.neighborhood_scratch - v.neighborhood_workspace_bound, v.neighborhood_workspace_bound);
+  std::printf("  largest blob a slot holds (wire::encodedSize(%u, %s)): %zu B\n", v.c->landmarks,
+              ddfsam::wire::precisionName(ddfsam::wire::kDefaultPrecision),
+              ddfsam::wire::encodedSize(v.c->landmarks, ddfsam::wire::kDefaultPrecision));
   std::printf("  target (%s): <= %zu KiB %s, stretch <= %zu KiB %s\n", v.c->target_note, v.c->target / kKiB,
               f.total <= v.c->target ? "met" : "MISSED", v.c->stretch / kKiB, f.total <= v.c->stretch ? "met" : "missed");
 }
@@ -385,10 +390,11 @@ void printMission(const Variant& v, const MissionResult& m) {
                 f.scratch_high_water, f.live_peak, f.ratio, f.local_scratch_high_water, f.local_solver_high_water,
                 f.neighborhood_scratch_high_water, f.neighborhood_solver_high_water, f.landmarks, f.measurements_peak,
                 f.neighborhood_landmarks, f.graphs_fused, f.shares_ok, f.refreshes_ok);
-  std::size_t peak = 0, scratch_peak = 0;
+  std::size_t peak = 0, scratch_peak = 0, blob = 0;
   std::uint32_t fallbacks = 0, orderings = 0;
   for (const RobotFigures& f : m.robots) {
     peak = std::max(peak, f.live_peak);
+    blob = std::max(blob, f.blob_bytes_max);
     scratch_peak = std::max(scratch_peak, f.scratch_high_water);
     fallbacks += f.chain_fallbacks;
     orderings += f.ordering_fallbacks;
@@ -398,9 +404,9 @@ void printMission(const Variant& v, const MissionResult& m) {
               "the largest scratch high water %.0f%% of it\n",
               peak, kib(peak), ratio, ratio <= 2.0 ? "met" : "MISSED", v.footprint.scratch,
               100.0 * double(scratch_peak) / double(v.footprint.scratch));
-  std::printf("    %u rounds (slowest exchange %.3f s simulated, %u incomplete), chain fallbacks %u, ordering fallbacks %u, "
-              "wall %.0f ms\n",
-              m.rounds, m.exchange_seconds_max, m.exchanges_incomplete, fallbacks, orderings, m.wall_ms);
+  std::printf("    %u rounds (slowest exchange %.3f s simulated, %u incomplete), largest blob sent %zu B, chain fallbacks %u, "
+              "ordering fallbacks %u, wall %.0f ms\n",
+              m.rounds, m.exchange_seconds_max, m.exchanges_incomplete, blob, fallbacks, orderings, m.wall_ms);
   if (m.events.empty()) {
     std::printf("    every status kOk\n");
   } else {
@@ -436,8 +442,9 @@ void writeJson(std::FILE* f, const std::vector<Variant>& variants, double wall_m
                  "\"scratch\": %zu, \"total\": %zu },\n",
                  fp.local_persistent, fp.protocol, fp.neighborhood_persistent, fp.graphs, fp.local_scratch,
                  fp.neighborhood_scratch, fp.persistent, fp.scratch, fp.total);
-    std::fprintf(f, "      \"local_workspace_bound\": %zu, \"neighborhood_workspace_bound\": %zu,\n", v.local_workspace_bound,
-                 v.neighborhood_workspace_bound);
+    std::fprintf(f, "      \"local_workspace_bound\": %zu, \"neighborhood_workspace_bound\": %zu, \"slot_blob_bytes\": %zu,\n",
+                 v.local_workspace_bound, v.neighborhood_workspace_bound,
+                 ddfsam::wire::encodedSize(v.c->landmarks, ddfsam::wire::kDefaultPrecision));
     std::fprintf(f, "      \"missions\": [\n");
     for (std::size_t j = 0; j < v.missions.size(); ++j) {
       const MissionResult& m = v.missions[j];
@@ -469,12 +476,13 @@ void writeJson(std::FILE* f, const std::vector<Variant>& variants, double wall_m
                      "\"ratio\": %.4f, \"local_scratch_high_water\": %zu, \"local_solver_high_water\": %zu, "
                      "\"chain_fallbacks\": %u, \"neighborhood_scratch_high_water\": %zu, "
                      "\"neighborhood_solver_high_water\": %zu, \"ordering_fallbacks\": %u, \"landmarks\": %u, "
-                     "\"measurements_peak\": %u, \"neighborhood_landmarks\": %u, \"graphs_fused\": %u, \"shares_ok\": %u, "
+                     "\"measurements_peak\": %u, \"neighborhood_landmarks\": %u, \"graphs_fused\": %u, \"blob_bytes_max\": %zu, "
+                     "\"shares_ok\": %u, "
                      "\"refreshes_ok\": %u, \"blobs_accepted\": %u, \"blobs_rejected\": %u, \"messages_dropped\": %u }%s\n",
                      r.id, r.persistent, r.scratch_high_water, r.live_peak, r.ratio, r.local_scratch_high_water,
                      r.local_solver_high_water, r.chain_fallbacks, r.neighborhood_scratch_high_water,
                      r.neighborhood_solver_high_water, r.ordering_fallbacks, r.landmarks, r.measurements_peak,
-                     r.neighborhood_landmarks, r.graphs_fused, r.shares_ok, r.refreshes_ok, r.blobs_accepted,
+                     r.neighborhood_landmarks, r.graphs_fused, r.blob_bytes_max, r.shares_ok, r.refreshes_ok, r.blobs_accepted,
                      r.blobs_rejected, r.messages_dropped, k + 1 < m.robots.size() ? "," : "");
       }
       std::fprintf(f, "          ],\n          \"statuses\": [");
