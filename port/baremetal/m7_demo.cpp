@@ -1,14 +1,20 @@
-// ddfsam_m7_demo: a team of two or three Robots on one Cortex-M7, entirely in static buffers (no
-// heap: the image links without malloc; no exceptions). The scenario is generated in the app:
-// each robot drives one loop of a circle past shared landmarks, with deterministic pseudo-noise
-// on odometry and bearing-range measurements. Each robot feeds its data pose by pose, shares its
-// condensed graph every kShareEvery poses, and runs a RobotLoop (port/) whose "radio" is an
-// in-memory broadcast loop between the robots; the loops refresh the neighbourhood maps.
-// At the end it prints (semihosting) the iterations, map sizes, the largest constraint violation,
-// the landmark error against the in-app truth, each robot's buffer, the stack high-water mark and
-// the clock, and exits 0 only if every map fused all K graphs and the error is within bounds.
+// ddfsam_m7_demo: a team of Robots on one Cortex-M7 (configuration (b): 4 robots, K = 4 slots,
+// 32 landmarks in one shared area, each robot a 100-pose sliding window over a longer mission),
+// entirely in static memory (no heap: the image links without malloc; no exceptions). Each robot
+// gets exactly Robot::requiredBytes(config) bytes carved from one static pool; robot 0 is placed
+// in two regions instead (persistent state from the pool, its scratch in a region of its own).
+// The scenario is generated in the app: each robot drives three loops of a circle past the
+// landmarks, with deterministic pseudo-noise on odometry and bearing-range measurements. Each
+// robot feeds its data pose by pose, shares its condensed graph every kShareEvery poses, and runs
+// a RobotLoop (port/) whose "radio" is an in-memory broadcast loop between the robots; the loops
+// refresh the neighbourhood maps. Before the mission it checks the scenario against the
+// capacities (distinct landmarks, measurements in any window and per pose) and prints them; at
+// the end it prints (semihosting) each robot's map, its landmark error against the in-app truth,
+// its buffer (persistent and scratch parts) and the scratch's live peak, the stack high-water
+// mark and the clock, and exits 0 only if every map fused all K graphs, every share succeeded
+// and the error is within bounds.
 //
-// Arguments (semihosting command line): [--robots 2|3] [--quiet]
+// Arguments (semihosting command line): [--robots 2|3|4] [--quiet]
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -24,32 +30,40 @@ namespace {
 using namespace ddfsam;
 
 // --- the scenario ------------------------------------------------------------------------------
-constexpr int kMaxRobots = 3;
-constexpr int kPoses = 40;            // per robot: one loop
-constexpr int kLandmarks = 16;        // a jittered 4 x 4 grid, ids 0..15
-constexpr double kRadius = 5.0;       // circle radius, metres
+constexpr int kMaxRobots = 4;
+constexpr int kPoses = 180;           // per robot: three loops, so the 100-pose window slides 80 times
+constexpr int kLoopPoses = 60;        // poses per loop of the circle
+constexpr int kLandmarks = 32;        // a jittered 6 x 6 grid without its corners, ids 0..31
+constexpr double kSpacing = 5.0;      // grid spacing, metres
+constexpr double kRadius = 8.0;       // circle radius, metres
 constexpr double kRing = 3.0;         // circle centres on a ring of this radius
-constexpr double kMaxRange = 6.0;
+constexpr double kMaxRange = 7.0;
 constexpr double kSigmaOdoXy = 0.02, kSigmaOdoTheta = 0.005;
 constexpr double kSigmaBearing = 0.01, kSigmaRange = 0.05;
 constexpr double kTwoPi = 6.283185307179586;
+// --- the capacities (configuration (b)) ----------------------------------------------------------
+constexpr std::uint32_t kWindowPoses = 100;         // Config::max_poses, sliding window
+constexpr std::uint32_t kMaxMeasurements = 800;     // in the window (the marginalized ones leave it)
+constexpr std::uint32_t kMaxMeasurementsPerPose = 12;
 // --- the run -----------------------------------------------------------------------------------
 constexpr int kShareEvery = 10;        // poses between shares (and at the last pose)
 constexpr int kTicksPerPose = 10;      // RobotLoop steps per pose (1 s of protocol time per pose)
 constexpr int kDrainTicks = 400;       // at most 40 s more after the mission
 constexpr std::uint32_t kMtu = 128;    // bytes per datagram
 constexpr int kInboxSlots = 64;        // datagrams queued per robot on the in-memory radio
-// Each Robot's buffer. The solver workspaces are set by hand instead of the dense-fill default
-// bound (several times larger): the neighbourhood's from its measured high-water mark with ~35 %
-// to spare; the local one's high-water mark always reaches its capacity (consumed factors are only
-// reclaimed when the workspace fills up), so it was sized by trial: 8 Ki scalars is the least that
-// worked here (6 Ki fails the last shares with out_of_memory), 12 Ki leaves 50 % to spare.
-#ifndef DDFSAM_DEMO_LOCAL_WS_KSCALARS
-#define DDFSAM_DEMO_LOCAL_WS_KSCALARS 12
-#endif
-constexpr std::size_t kLocalWorkspaceBytes = sizeof(Scalar) * DDFSAM_DEMO_LOCAL_WS_KSCALARS * 1024;
-constexpr std::size_t kHoodWorkspaceBytes = sizeof(Scalar) * 10 * 1024;
-constexpr std::size_t kRobotBytes = sizeof(Scalar) * (34 + DDFSAM_DEMO_LOCAL_WS_KSCALARS) * 1024;
+// Static memory. requiredBytes() runs the layout code on a counting arena at run time (it is not
+// constexpr), so no static array can be declared of exactly its size: the pool and robot 0's
+// scratch region are compile-time constants with margin, and main() checks at run time that the
+// buffers fit and prints by how much. Sized for the largest team (4 robots; fewer take less): on
+// the M7 the buffers take 157,127 + 3 x 425,845 = 1,434,662 B in float and 240,595 + 3 x 752,381
+// = 2,497,738 B in double, robot 0's scratch 268,718 / 511,786 B; the constants leave 14-16 % more for
+// a library whose layout grows.
+constexpr std::size_t kKiB = 1024;
+constexpr std::size_t kPoolBytes = (sizeof(Scalar) == 4 ? 1600 : 2800) * kKiB;
+// Robot 0's scratch (the placement init). On a real part this is the region to put in DTCM
+// (tightly coupled, no wait states); this configuration's scratch is larger than the usual 64-128
+// KB of DTCM (16 landmarks in a 50-pose window would need about 100 KB in float).
+constexpr std::size_t kScratchRegionBytes = (sizeof(Scalar) == 4 ? 300 : 580) * kKiB;
 // Pass/fail bounds on the landmark error against the truth, metres.
 constexpr double kMaxMeanError = 0.15;
 constexpr double kMaxError = 0.50;
@@ -121,7 +135,7 @@ class Line {
   }
 
  private:
-  static constexpr int kCap = 200;
+  static constexpr int kCap = 320;
   char buf_[kCap + 1];
   int n_ = 0;
 };
@@ -161,16 +175,20 @@ TruePoint g_landmarks[kLandmarks];
 
 void makeLandmarks() {
   Rng rng{0x5eed1a2dull};
-  for (int k = 0; k < kLandmarks; ++k) {
-    const int col = k % 4, row = k / 4;
-    g_landmarks[k] = TruePoint{-7.5 + 5.0 * col + 0.6 * (2 * rng.uniform() - 1),
-                               -7.5 + 5.0 * row + 0.6 * (2 * rng.uniform() - 1)};
+  int k = 0;
+  for (int row = 0; row < 6; ++row) {
+    for (int col = 0; col < 6; ++col) {
+      if ((row == 0 || row == 5) && (col == 0 || col == 5)) continue;
+      const double x = -12.5 + kSpacing * col + 0.6 * (2 * rng.uniform() - 1);
+      const double y = -12.5 + kSpacing * row + 0.6 * (2 * rng.uniform() - 1);
+      g_landmarks[k++] = TruePoint{x, y};
+    }
   }
 }
 
 TruePose truePose(int robot, int team, int k) {
   const double a = kTwoPi * robot / team;
-  const double phase = a + kTwoPi / 2 + kTwoPi * k / kPoses;
+  const double phase = a + kTwoPi / 2 + kTwoPi * k / kLoopPoses;
   return TruePose{kRing * std::cos(a) + kRadius * std::cos(phase), kRing * std::sin(a) + kRadius * std::sin(phase),
                   wrap(phase + kTwoPi / 4)};
 }
@@ -190,6 +208,45 @@ TruePoint seenFrom(const TruePose& q, const TruePoint& p) {
 bool inRange(const TruePose& pose, int landmark) {
   const TruePoint p = seenFrom(pose, g_landmarks[landmark]);
   return p.x * p.x + p.y * p.y <= kMaxRange * kMaxRange;
+}
+
+// What robot r's mission asks of the capacities, from the same geometry feed() uses.
+struct MissionLoad {
+  std::uint32_t distinct = 0;          // landmarks of the whole mission (never marginalized)
+  std::uint32_t window_distinct = 0;   // most distinct landmarks in any kWindowPoses poses
+  std::uint32_t window_measurements = 0;  // most measurements in any kWindowPoses poses
+  std::uint32_t per_pose = 0;          // most measurements of one pose
+  std::uint32_t total = 0;             // measurements of the mission
+  std::uint32_t seen_mask = 0;         // bit l: landmark l seen
+};
+
+MissionLoad missionLoad(int r, int team) {
+  MissionLoad load;
+  std::uint32_t masks[kPoses];
+  std::uint16_t counts[kPoses];
+  for (int k = 0; k < kPoses; ++k) {
+    masks[k] = 0;
+    counts[k] = 0;
+    const TruePose pose = truePose(r, team, k);
+    for (int l = 0; l < kLandmarks; ++l) {
+      if (!inRange(pose, l)) continue;
+      masks[k] |= 1u << l;
+      ++counts[k];
+    }
+    load.total += counts[k];
+    load.seen_mask |= masks[k];
+    if (counts[k] > load.per_pose) load.per_pose = counts[k];
+  }
+  const int window = kPoses < int(kWindowPoses) ? kPoses : int(kWindowPoses);
+  for (int first = 0; first + window <= kPoses; ++first) {
+    std::uint32_t mask = 0, sum = 0;
+    for (int k = first; k < first + window; ++k) mask |= masks[k], sum += counts[k];
+    const auto distinct = static_cast<std::uint32_t>(__builtin_popcount(mask));
+    if (distinct > load.window_distinct) load.window_distinct = distinct;
+    if (sum > load.window_measurements) load.window_measurements = sum;
+  }
+  load.distinct = static_cast<std::uint32_t>(__builtin_popcount(load.seen_mask));
+  return load;
 }
 
 // --- the in-memory radio: a broadcast loop between the robots ----------------------------------
@@ -236,7 +293,8 @@ int radioReceive(void* context, std::uint8_t* buffer, std::size_t capacity, std:
 }
 
 // --- the robots, in static storage (placement new: no static constructors or destructors) ------
-alignas(16) std::uint8_t g_robot_memory[kMaxRobots][kRobotBytes];
+alignas(16) std::uint8_t g_pool[kPoolBytes];
+alignas(16) std::uint8_t g_scratch_region[kScratchRegionBytes];  // robot 0's scratch
 alignas(Robot) std::uint8_t g_robot_storage[kMaxRobots][sizeof(Robot)];
 alignas(port::RobotLoop) std::uint8_t g_loop_storage[kMaxRobots][sizeof(port::RobotLoop)];
 std::uint8_t g_loop_buffers[kMaxRobots][2 * kMtu];
@@ -278,6 +336,26 @@ Status feed(Robot& robot, int r, int k) {
   return Status::kOk;
 }
 
+RobotConfig robotConfig(int r, int team) {
+  RobotConfig config;
+  config.robot_id = static_cast<std::uint16_t>(r);
+  config.local.max_poses = kWindowPoses;
+  config.local.sliding_window = true;
+  config.local.max_landmarks = kLandmarks;
+  config.local.max_measurements = kMaxMeasurements;
+  config.local.max_measurements_per_pose = kMaxMeasurementsPerPose;
+  // solver_workspace_bytes and neighborhood_workspace_bytes stay 0: the guaranteed bounds.
+  config.max_slots = static_cast<std::uint32_t>(team);
+  config.team_max_landmarks = kLandmarks;
+  config.neighborhood_max_landmarks = kLandmarks;  // the team shares one area
+  config.protocol.mtu = kMtu;
+  config.protocol.announce_interval_us = 2000000;
+  config.protocol.retry_timeout_us = 300000;
+  return config;
+}
+
+double percent(std::size_t part, std::size_t whole) { return whole > 0 ? 100.0 * double(part) / double(whole) : 0; }
+
 bool argIs(const char* a, const char* b) { return std::strcmp(a, b) == 0; }
 
 }  // namespace
@@ -290,23 +368,76 @@ int main(int argc, char** argv) {
     } else if (argIs(argv[a], "--quiet")) {
       quiet = true;
     } else {
-      Line().s("usage: ddfsam_m7_demo [--robots 2|3] [--quiet]").print();
+      Line().s("usage: ddfsam_m7_demo [--robots 2|3|4] [--quiet]").print();
       return 2;
     }
   }
   if (g_team < 2 || g_team > kMaxRobots) {
-    Line().s("--robots must be 2 or 3").print();
+    Line().s("--robots must be 2, 3 or 4").print();
     return 2;
   }
   ddfsam_port base;
   ddfsam_bm_port_init(&base);
   port::routeAsserts(&base);
   makeLandmarks();
-  Line().s("ddfsam_m7_demo: ").i(g_team).s(" robots x ").i(kPoses).s(" poses, ").i(kLandmarks)
-      .s(" landmarks, scalar ").s(sizeof(Scalar) == 4 ? "float" : "double").s(", clock ")
+  Line().s("ddfsam_m7_demo: ").i(g_team).s(" robots (K = ").i(g_team).s(" slots) x ").i(kPoses).s(" poses in a ")
+      .u(kWindowPoses).s("-pose sliding window, ").i(kLandmarks).s(" landmarks, scalar ")
+      .s(sizeof(Scalar) == 4 ? "float" : "double").s(", clock ")
       .s(ddfsam_bm_clock_source() == DDFSAM_BM_CLOCK_DWT ? "DWT CYCCNT" : "SysTick (no DWT)").print();
 
-  // Configure the team: one landmark capacity for all, measurements counted from the geometry.
+  // The scenario against the capacities: a mission beyond them would fail with kCapacityExceeded.
+  bool fits = true;
+  std::uint32_t team_mask = 0;
+  for (int r = 0; r < g_team; ++r) {
+    const MissionLoad load = missionLoad(r, g_team);
+    team_mask |= load.seen_mask;
+    const bool ok = load.distinct <= kLandmarks && load.window_measurements <= kMaxMeasurements &&
+                    load.per_pose <= kMaxMeasurementsPerPose;
+    fits = fits && ok;
+    Line().s("robot ").i(r).s(" mission: ").u(load.total).s(" measurements; landmarks ").u(load.distinct)
+        .s(" (max_landmarks ").i(kLandmarks).s(", any window ").u(load.window_distinct).s("); in any ")
+        .u(kWindowPoses).s("-pose window at most ").u(load.window_measurements).s(" measurements (max_measurements ")
+        .u(kMaxMeasurements).s("), per pose at most ").u(load.per_pose).s(" (max_measurements_per_pose ")
+        .u(kMaxMeasurementsPerPose).s(")").s(ok ? "" : ": EXCEEDS A CAPACITY").print();
+  }
+  const auto team_landmarks = static_cast<std::uint32_t>(__builtin_popcount(team_mask));
+  Line().s("team: ").u(team_landmarks).s(" distinct landmarks (neighborhood_max_landmarks ").i(kLandmarks).s(")").print();
+  if (!fits || team_landmarks > kLandmarks) return 1;
+
+  // Memory: every robot's buffer is exactly requiredBytes, carved from the pool one after the
+  // other (requiredBytes holds at any alignment); robot 0 takes only its persistent part from the
+  // pool and its scratch from g_scratch_region (the placement init).
+  RobotFootprint footprint;
+  if (Robot::footprint(robotConfig(0, g_team), &footprint) != Status::kOk) {
+    Line().s("configuration refused").print();
+    return 1;
+  }
+  {
+    RobotConfig unbounded = robotConfig(0, g_team);
+    unbounded.local.max_measurements_per_pose = 0;
+    const std::size_t without = Robot::requiredBytes(unbounded);
+    Line().s("memory: requiredBytes ").u(footprint.total).s(" B per robot = persistent ").u(footprint.persistent)
+        .s(" + scratch ").u(footprint.scratch).s(" (local ").u(footprint.local_scratch).s(", neighbourhood ")
+        .u(footprint.neighborhood_scratch).s("); max_measurements_per_pose ").u(kMaxMeasurementsPerPose).s(": ")
+        .u(without).s(" B with 0 (").i(std::int64_t(footprint.total) - std::int64_t(without)).s(" B)").print();
+  }
+  std::size_t pool_need = 0;
+  std::size_t offsets[kMaxRobots];
+  for (int r = 0; r < g_team; ++r) {
+    const RobotConfig config = robotConfig(r, g_team);
+    offsets[r] = pool_need;
+    pool_need += r == 0 ? Robot::persistentBytes(config) : Robot::requiredBytes(config);
+  }
+  const std::size_t scratch0 = Robot::scratchBytes(robotConfig(0, g_team));
+  Line().s("memory: pool ").u(kPoolBytes).s(" B, the buffers take ").u(pool_need).s(" B (")
+      .i(std::int64_t(kPoolBytes) - std::int64_t(pool_need)).s(" B spare); robot 0's scratch region ")
+      .u(kScratchRegionBytes).s(" B, its scratch takes ").u(scratch0).s(" B (")
+      .i(std::int64_t(kScratchRegionBytes) - std::int64_t(scratch0)).s(" B spare)").print();
+  if (pool_need > kPoolBytes || scratch0 > kScratchRegionBytes) {
+    Line().s("the static memory is too small for this configuration").print();
+    return 1;
+  }
+
   Robot* robots[kMaxRobots];
   port::RobotLoop* loops[kMaxRobots];
   port::RobotLoopConfig loop_config;
@@ -316,30 +447,14 @@ int main(int argc, char** argv) {
     loop_config.neighborhood.constraint_tolerance = Scalar(1e-4);
   }
   for (int r = 0; r < g_team; ++r) {
-    std::uint32_t measurements = 0;
-    for (int k = 0; k < kPoses; ++k)
-      for (int l = 0; l < kLandmarks; ++l) measurements += inRange(truePose(r, g_team, k), l) ? 1u : 0u;
-    RobotConfig config;
-    config.robot_id = static_cast<std::uint16_t>(r);
-    config.local.max_poses = kPoses;
-    config.local.max_landmarks = kLandmarks;
-    config.local.max_measurements = measurements;
-    config.local.solver_workspace_bytes = kLocalWorkspaceBytes;
-    config.max_slots = static_cast<std::uint32_t>(g_team);
-    config.team_max_landmarks = kLandmarks;
-    config.neighborhood_max_landmarks = kLandmarks;
-    config.neighborhood_workspace_bytes = kHoodWorkspaceBytes;
-    config.protocol.mtu = kMtu;
-    config.protocol.announce_interval_us = 2000000;
-    config.protocol.retry_timeout_us = 300000;
-    const std::size_t need = Robot::requiredBytes(config);
-    if (need == 0 || need > kRobotBytes) {
-      Line().s("robot ").i(r).s(": needs ").u(need).s(" B, static buffer has ").u(kRobotBytes).print();
-      return 1;
-    }
+    const RobotConfig config = robotConfig(r, g_team);
     robots[r] = new (g_robot_storage[r]) Robot();
-    if (robots[r]->init(config, g_robot_memory[r], kRobotBytes) != Status::kOk) {
-      Line().s("robot ").i(r).s(": init failed").print();
+    const Status init =
+        r == 0 ? robots[r]->init(config, g_pool + offsets[r], Robot::persistentBytes(config), g_scratch_region,
+                                 Robot::scratchBytes(config))
+               : robots[r]->init(config, g_pool + offsets[r], Robot::requiredBytes(config));
+    if (init != Status::kOk) {
+      Line().s("robot ").i(r).s(": init failed: ").s(statusName(init)).print();
       return 1;
     }
     g_noise[r] = Rng{0x9e3779b97f4a7c15ull * static_cast<std::uint64_t>(r + 1)};
@@ -357,10 +472,12 @@ int main(int argc, char** argv) {
   }
 
   // The mission: poses of 1 s, kTicksPerPose loop steps each; then drain until every map is whole.
+  // Any kOutOfMemory is a bug in the library's guarantee (requiredBytes covers every mission
+  // within the capacities): it is reported as such.
   Cycles share_cycles, refresh_cycles, step_cycles;
   const std::uint64_t run_start = ddfsam_bm_cycles();
   std::uint64_t now = 0;
-  int shares_failed = 0;
+  int shares_failed = 0, out_of_memory = 0;
   auto stepAll = [&](std::uint64_t t) {
     for (int r = 0; r < g_team; ++r) {
       const std::uint64_t c0 = ddfsam_bm_cycles();
@@ -368,6 +485,10 @@ int main(int argc, char** argv) {
       const std::uint64_t c1 = ddfsam_bm_cycles() - c0;
       if (c.refreshed) {
         refresh_cycles.add(c1);
+        if (c.refresh_status == Status::kOutOfMemory) {
+          ++out_of_memory;
+          Line().s("  BUG: robot ").i(r).s(" refresh at t=").f(double(t) * 1e-6, 1).s(" s: out_of_memory").print();
+        }
         if (!quiet) {
           const neighborhood::NeighborhoodSummary& s = robots[r]->neighborhoodMap().summary();
           Line().s("  t=").f(double(t) * 1e-6, 1).s(" s robot ").i(r).s(" refresh: ").s(statusName(c.refresh_status))
@@ -384,7 +505,8 @@ int main(int argc, char** argv) {
     for (int r = 0; r < g_team; ++r) {
       const Status fed = feed(*robots[r], r, k);
       if (fed != Status::kOk) {
-        Line().s("robot ").i(r).s(" pose ").i(k).s(": ").s(statusName(fed)).print();
+        Line().s(fed == Status::kOutOfMemory ? "BUG: " : "").s("robot ").i(r).s(" pose ").i(k).s(": ")
+            .s(statusName(fed)).print();
         return 1;
       }
       if ((k + 1) % kShareEvery == 0 || k == kPoses - 1) {
@@ -393,7 +515,9 @@ int main(int argc, char** argv) {
         share_cycles.add(ddfsam_bm_cycles() - c0);
         if (st != Status::kOk) {
           ++shares_failed;
-          if (!quiet) Line().s("  robot ").i(r).s(" share at pose ").i(k).s(": ").s(statusName(st)).print();
+          if (st == Status::kOutOfMemory) ++out_of_memory;
+          Line().s(st == Status::kOutOfMemory ? "  BUG: " : "  ").s("robot ").i(r).s(" share at pose ").i(k).s(": ")
+              .s(statusName(st)).print();
         }
       }
     }
@@ -423,11 +547,12 @@ int main(int argc, char** argv) {
   const std::uint64_t run_cycles = ddfsam_bm_cycles() - run_start;
 
   // Results, robot by robot, against the in-app truth (each map is in its robot's first-pose frame).
-  bool ok = shares_failed == 0;
+  bool ok = shares_failed == 0 && out_of_memory == 0;
   double worst_violation = 0, worst_mean = 0, worst_error = 0;
   std::uint32_t min_fused = 1000, iterations_total = 0;
   for (int r = 0; r < g_team; ++r) {
     const Robot& robot = *robots[r];
+    const RobotConfig config = robotConfig(r, g_team);
     const neighborhood::NeighborhoodMap& map = robot.neighborhoodMap();
     const neighborhood::NeighborhoodSummary& s = map.summary();
     const TruePose origin = truePose(r, g_team, 0);
@@ -448,15 +573,19 @@ int main(int argc, char** argv) {
     if (max_error > worst_error) worst_error = max_error;
     if (s.graphs_fused < min_fused) min_fused = s.graphs_fused;
     iterations_total += s.iterations;
+    const std::size_t scratch = Robot::scratchBytes(config);
     const comms::ProtocolStats& ps = robot.protocol().stats();
+    const local::LocalMap& local = robot.localMap();
     Line().s("robot ").i(r).s(": map ").s(statusName(st)).s(", ").u(s.graphs_fused).s("/").i(g_team)
         .s(" graphs fused, ").u(map.numLandmarks()).s(" landmarks, ").u(s.iterations).s(" iterations, violation ")
         .e(violation).s(" m, error mean ").f(mean, 4).s(" max ").f(max_error, 4).s(" m").print();
-    Line().s("  buffer ").u(robot.bytesUsed()).s(" B used (static ").u(kRobotBytes).s(" B; local ")
-        .u(robot.localMap().bytesUsed()).s(", neighbourhood ").u(map.bytesUsed()).s("), workspace high-water local ")
-        .u(robot.localMap().solverWorkspaceHighWater()).s("/").u(kLocalWorkspaceBytes).s(" neighbourhood ")
-        .u(map.solverWorkspaceHighWater()).s("/").u(kHoodWorkspaceBytes).print();
-    Line().s("  local: ").u(robot.localMap().numPoses()).s(" poses, ").u(robot.localMap().numMeasurements())
+    Line().s("  buffer ").u(Robot::requiredBytes(config)).s(" B = persistent ").u(Robot::persistentBytes(config))
+        .s(" + scratch ").u(scratch).s(r == 0 ? " (placed: persistent at pool+" : " (one buffer at pool+")
+        .u(offsets[r]).s(r == 0 ? ", scratch in its own region)" : ")").s("; scratch live peak ")
+        .u(robot.scratchHighWater()).s(" B = ").f(percent(robot.scratchHighWater(), scratch), 1)
+        .s(" % (local ").u(local.scratchHighWater()).s(", neighbourhood ").u(map.scratchHighWater()).s(")").print();
+    Line().s("  local: window poses ").u(local.firstPose()).s("..").u(local.nextPoseIndex() - 1).s(" (")
+        .u(local.numPoses()).s("), ").u(local.numLandmarks()).s(" landmarks, ").u(local.numMeasurements())
         .s(" measurements, blob ").u(robot.ownBlobBytes()).s(" B; radio: sent ").u(loops[r]->totals().sent)
         .s(" msgs ").u(loops[r]->totals().bytes_sent).s(" B, received ").u(loops[r]->totals().received).s(" msgs, ")
         .u(ps.blobs_accepted).s(" blobs accepted, inbox overflows ").u(g_inbox[r].overflowed).print();
@@ -466,14 +595,15 @@ int main(int argc, char** argv) {
   const bool dwt = ddfsam_bm_clock_source() == DDFSAM_BM_CLOCK_DWT;
   const char* unit = dwt ? " cycles" : " SysTick ticks";
   Line().s("team: ").u(static_cast<std::uint64_t>(kPoses) * kTicksPerPose + static_cast<std::uint64_t>(drain))
-      .s(" loop rounds (").i(drain).s(" after the mission), ").u(share_cycles.count).s(" shares, ")
-      .u(refresh_cycles.count).s(" refreshes, ").u(iterations_total).s(" neighbourhood iterations").print();
+      .s(" loop rounds (").i(drain).s(" after the mission), ").u(share_cycles.count).s(" shares (")
+      .i(shares_failed).s(" failed), ").u(refresh_cycles.count).s(" refreshes, ").u(iterations_total)
+      .s(" neighbourhood iterations, out_of_memory ").i(out_of_memory).print();
   Line().s("team: min graphs fused ").u(min_fused).s("/").i(g_team).s(", max constraint violation ").e(worst_violation)
       .s(" m, landmark error worst mean ").f(worst_mean, 4).s(" m (bound ").f(kMaxMeanError, 2).s("), worst ")
       .f(worst_error, 4).s(" m (bound ").f(kMaxError, 2).s(")").print();
-  Line().s("memory: ").u(sizeof(g_robot_memory[0])).s(" B static buffer per robot, sizeof(Robot) ")
-      .u(sizeof(Robot)).s(" B, inboxes ").u(sizeof(g_inbox)).s(" B, stack high-water ").u(stack).s(" of ")
-      .u(ddfsam_bm_stack_size()).s(" B").print();
+  Line().s("memory: pool ").u(sizeof g_pool).s(" B + scratch region ").u(sizeof g_scratch_region)
+      .s(" B, sizeof(Robot) ").u(sizeof(Robot)).s(" B, inboxes ").u(sizeof(g_inbox)).s(" B, stack high-water ")
+      .u(stack).s(" of ").u(ddfsam_bm_stack_size()).s(" B").print();
   Line().s("time: run ").u(run_cycles).s(unit).s("; share max ").u(share_cycles.max).s(" mean ")
       .u(share_cycles.count ? share_cycles.total / share_cycles.count : 0).s("; refresh max ").u(refresh_cycles.max)
       .s(" mean ").u(refresh_cycles.count ? refresh_cycles.total / refresh_cycles.count : 0).s("; other steps mean ")
