@@ -354,6 +354,29 @@ RobotConfig robotConfig(int r, int team) {
   return config;
 }
 
+// Mean distance between the estimate and the truth after the rigid motion that fits them best
+// (least squares): what is left of the error once the gauge (where the first pose landed) is out.
+double alignedMeanError(const TruePoint* estimate, const TruePoint* truth, int n) {
+  if (n < 2) return 0;
+  double ex = 0, ey = 0, tx = 0, ty = 0;
+  for (int k = 0; k < n; ++k) ex += estimate[k].x, ey += estimate[k].y, tx += truth[k].x, ty += truth[k].y;
+  ex /= n, ey /= n, tx /= n, ty /= n;
+  double dot = 0, cross = 0;
+  for (int k = 0; k < n; ++k) {
+    const double ax = estimate[k].x - ex, ay = estimate[k].y - ey, bx = truth[k].x - tx, by = truth[k].y - ty;
+    dot += ax * bx + ay * by;
+    cross += ax * by - ay * bx;
+  }
+  const double angle = std::atan2(cross, dot), c = std::cos(angle), s = std::sin(angle);
+  double sum = 0;
+  for (int k = 0; k < n; ++k) {
+    const double ax = estimate[k].x - ex, ay = estimate[k].y - ey;
+    const double dx = c * ax - s * ay - (truth[k].x - tx), dy = s * ax + c * ay - (truth[k].y - ty);
+    sum += std::sqrt(dx * dx + dy * dy);
+  }
+  return sum / n;
+}
+
 double percent(std::size_t part, std::size_t whole) { return whole > 0 ? 100.0 * double(part) / double(whole) : 0; }
 
 bool argIs(const char* a, const char* b) { return std::strcmp(a, b) == 0; }
@@ -557,14 +580,18 @@ int main(int argc, char** argv) {
     const neighborhood::NeighborhoodSummary& s = map.summary();
     const TruePose origin = truePose(r, g_team, 0);
     double sum = 0, max_error = 0;
-    for (std::uint32_t k = 0; k < map.numLandmarks(); ++k) {
+    TruePoint estimate[kLandmarks], truth[kLandmarks];
+    const int n = map.numLandmarks() < std::uint32_t(kLandmarks) ? int(map.numLandmarks()) : kLandmarks;
+    for (int k = 0; k < n; ++k) {
       const TruePoint t = seenFrom(origin, g_landmarks[map.landmarkId(k)]);
-      const double dx = double(map.landmarkAt(k).x) - t.x, dy = double(map.landmarkAt(k).y) - t.y;
+      estimate[k] = TruePoint{double(map.landmarkAt(k).x), double(map.landmarkAt(k).y)};
+      truth[k] = t;
+      const double dx = estimate[k].x - t.x, dy = estimate[k].y - t.y;
       const double err = std::sqrt(dx * dx + dy * dy);
       sum += err;
       if (err > max_error) max_error = err;
     }
-    const double mean = map.numLandmarks() > 0 ? sum / map.numLandmarks() : 1e9;
+    const double mean = n > 0 ? sum / n : 1e9;
     const Status st = loops[r]->totals().last_refresh_status;
     const double violation = double(s.max_constraint_violation);
     if (st != Status::kOk || s.graphs_fused != static_cast<std::uint32_t>(g_team)) ok = false;
@@ -578,7 +605,8 @@ int main(int argc, char** argv) {
     const local::LocalMap& local = robot.localMap();
     Line().s("robot ").i(r).s(": map ").s(statusName(st)).s(", ").u(s.graphs_fused).s("/").i(g_team)
         .s(" graphs fused, ").u(map.numLandmarks()).s(" landmarks, ").u(s.iterations).s(" iterations, violation ")
-        .e(violation).s(" m, error mean ").f(mean, 4).s(" max ").f(max_error, 4).s(" m").print();
+        .e(violation).s(" m, error mean ").f(mean, 4).s(" max ").f(max_error, 4).s(" m (rigidly aligned: mean ")
+        .f(alignedMeanError(estimate, truth, n), 4).s(" m)").print();
     Line().s("  buffer ").u(Robot::requiredBytes(config)).s(" B = persistent ").u(Robot::persistentBytes(config))
         .s(" + scratch ").u(scratch).s(r == 0 ? " (placed: persistent at pool+" : " (one buffer at pool+")
         .u(offsets[r]).s(r == 0 ? ", scratch in its own region)" : ")").s("; scratch live peak ")
