@@ -377,6 +377,18 @@ double alignedMeanError(const TruePoint* estimate, const TruePoint* truth, int n
   return sum / n;
 }
 
+const char* terminationName(nonlinear::LmTermination t) {
+  switch (t) {
+    case nonlinear::LmTermination::kNone: return "none";
+    case nonlinear::LmTermination::kCostTolerance: return "cost tolerance";
+    case nonlinear::LmTermination::kStepTolerance: return "step tolerance";
+    case nonlinear::LmTermination::kMaxIterations: return "max iterations";
+    case nonlinear::LmTermination::kLambdaLimit: return "lambda limit";
+    case nonlinear::LmTermination::kLinearSolveFailed: return "linear solve failed";
+  }
+  return "?";
+}
+
 double percent(std::size_t part, std::size_t whole) { return whole > 0 ? 100.0 * double(part) / double(whole) : 0; }
 
 bool argIs(const char* a, const char* b) { return std::strcmp(a, b) == 0; }
@@ -604,14 +616,18 @@ int main(int argc, char** argv) {
     const comms::ProtocolStats& ps = robot.protocol().stats();
     const local::LocalMap& local = robot.localMap();
     Line().s("robot ").i(r).s(": map ").s(statusName(st)).s(", ").u(s.graphs_fused).s("/").i(g_team)
-        .s(" graphs fused, ").u(map.numLandmarks()).s(" landmarks, ").u(s.iterations).s(" iterations, violation ")
+        .s(" graphs fused, ").u(map.numLandmarks()).s(" landmarks, ").u(s.iterations).s(" iterations (")
+        .u(s.linear_solves).s(" solves, ").u(s.rejected_steps).s(" rejected, ").s(terminationName(s.termination))
+        .s("), violation ")
         .e(violation).s(" m, error mean ").f(mean, 4).s(" max ").f(max_error, 4).s(" m (rigidly aligned: mean ")
         .f(alignedMeanError(estimate, truth, n), 4).s(" m)").print();
     Line().s("  buffer ").u(Robot::requiredBytes(config)).s(" B = persistent ").u(Robot::persistentBytes(config))
         .s(" + scratch ").u(scratch).s(r == 0 ? " (placed: persistent at pool+" : " (one buffer at pool+")
         .u(offsets[r]).s(r == 0 ? ", scratch in its own region)" : ")").s("; scratch live peak ")
         .u(robot.scratchHighWater()).s(" B = ").f(percent(robot.scratchHighWater(), scratch), 1)
-        .s(" % (local ").u(local.scratchHighWater()).s(", neighbourhood ").u(map.scratchHighWater()).s(")").print();
+        .s(" % (local ").u(local.scratchHighWater()).s(", neighbourhood ").u(map.scratchHighWater())
+        .s("); solves on the fallback ordering: local ").u(local.chainFallbacks()).s(", neighbourhood ")
+        .u(map.orderingFallbacks()).print();
     Line().s("  local: window poses ").u(local.firstPose()).s("..").u(local.nextPoseIndex() - 1).s(" (")
         .u(local.numPoses()).s("), ").u(local.numLandmarks()).s(" landmarks, ").u(local.numMeasurements())
         .s(" measurements, blob ").u(robot.ownBlobBytes()).s(" B; radio: sent ").u(loops[r]->totals().sent)
