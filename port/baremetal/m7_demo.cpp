@@ -56,8 +56,8 @@ constexpr int kInboxSlots = 64;        // datagrams queued per robot on the in-m
 // scratch region are compile-time constants with margin, and main() checks at run time that the
 // buffers fit and prints by how much. Sized for the largest team (4 robots; fewer take less): on
 // the M7 the buffers take 157,127 + 3 x 425,845 = 1,434,662 B in float and 240,595 + 3 x 752,381
-// = 2,497,738 B in double, robot 0's scratch 268,718 / 511,786 B; the constants leave 14-16 % more for
-// a library whose layout grows.
+// = 2,497,738 B in double, robot 0's scratch 268,718 / 511,786 B; the constants leave 14-16 %
+// more, for a library whose layout grows.
 constexpr std::size_t kKiB = 1024;
 constexpr std::size_t kPoolBytes = (sizeof(Scalar) == 4 ? 1600 : 2800) * kKiB;
 // Robot 0's scratch (the placement init). On a real part this is the region to put in DTCM
