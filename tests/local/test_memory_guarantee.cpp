@@ -95,6 +95,7 @@ void runBatch(const Config& config, Seen seen, bool expect_fallback) {
   auto exact = std::make_unique<ExactMap>(config, required);
   Config roomy_config = config;  // minimum degree always fits: the reference solution
   roomy_config.solver_workspace_bytes = std::size_t(64) << 20;
+  roomy_config.bounded_ordering = false;
   auto roomy = std::make_unique<ExactMap>(roomy_config, LocalMap::requiredBytes(roomy_config));
   for (LocalMap* map : {&exact->map, &roomy->map}) {
     for (std::uint32_t i = 0; i < config.max_poses; ++i) {
@@ -118,7 +119,7 @@ void runBatch(const Config& config, Seen seen, bool expect_fallback) {
   CHECK(r.status == Status::kOk);
   CHECK(exact->map.scratchHighWater() <= LocalMap::scratchBytes(config));
   CHECK(roomy->map.chainFallbacks() == 0);
-  if (expect_fallback) CHECK(exact->map.chainFallbacks() > 0);
+  if (expect_fallback && !config.bounded_ordering) CHECK(exact->map.chainFallbacks() > 0);
   // Another ordering, the same minimum: the same estimate to the solver's rounding.
   const Scalar tol = kFloat ? Scalar(2e-3) : Scalar(1e-6);
   for (std::uint32_t i = 0; i < config.max_poses; ++i) {
@@ -132,6 +133,16 @@ void runBatch(const Config& config, Seen seen, bool expect_fallback) {
   REQUIRE(graph.init(arena, config.max_landmarks) == Status::kOk);
   CHECK(exact->map.condense(1, 1, &graph) == Status::kOk);
   CHECK(exact->map.scratchHighWater() <= LocalMap::scratchBytes(config));
+}
+
+// Minimum degree with its fallback, then the fallback ordering for every solve (the bound's own
+// ordering, at its worst).
+template <typename Seen>
+void runBatchBothWays(const Config& config, Seen seen, bool expect_fallback) {
+  runBatch(config, seen, expect_fallback);
+  Config bounded = config;
+  bounded.bounded_ordering = true;
+  runBatch(bounded, seen, expect_fallback);
 }
 
 std::vector<std::uint32_t> all(std::uint32_t n) {
@@ -148,14 +159,14 @@ TEST_CASE("memory: every landmark from every pose, in exactly requiredBytes", "[
     config.max_poses = 16;
     config.max_landmarks = 30;
     config.max_measurements = 16 * 30;
-    runBatch(config, [&](std::uint32_t) { return all(30); }, /*expect_fallback=*/true);
+    runBatchBothWays(config, [&](std::uint32_t) { return all(30); }, /*expect_fallback=*/true);
   }
   SECTION("few landmarks, many poses") {
     Config config;
     config.max_poses = 60;
     config.max_landmarks = 8;
     config.max_measurements = 60 * 8;
-    runBatch(config, [&](std::uint32_t) { return all(8); }, /*expect_fallback=*/false);
+    runBatchBothWays(config, [&](std::uint32_t) { return all(8); }, /*expect_fallback=*/false);
   }
 }
 
@@ -167,7 +178,7 @@ TEST_CASE("memory: a burst of measurements on one pose, with and without a per-p
     config.max_landmarks = 25;
     config.max_measurements = 29 + 75;  // one each, and pose 7 sees every landmark three times
     config.max_measurements_per_pose = per_pose;
-    runBatch(
+    runBatchBothWays(
         config,
         [&](std::uint32_t i) {
           if (i != 7) return std::vector<std::uint32_t>{i % 25};
@@ -197,7 +208,10 @@ TEST_CASE("memory: a burst of measurements on one pose, with and without a per-p
 }
 
 TEST_CASE("memory: a full window sliding for thousands of poses, in exactly requiredBytes", "[local][memory][window]") {
+  const bool bounded = GENERATE(false, true);
+  INFO((bounded ? "bounded ordering" : "minimum degree"));
   Config config;
+  config.bounded_ordering = bounded;
   config.sliding_window = true;
   config.max_poses = 12;
   config.max_landmarks = 10;

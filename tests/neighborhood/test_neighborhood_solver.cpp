@@ -368,12 +368,16 @@ TEST_CASE("NeighborhoodMap: teams that fill every capacity solve in exactly requ
   for (int step : {0, per_robot / 2, per_robot - 3}) {
     RandomTeam team = makeRandomTeam(rng, robots, per_robot, step);
     const int distinct = step * (robots - 1) + per_robot;
-    for (std::uint32_t hood_landmarks : {0u, static_cast<std::uint32_t>(distinct)}) {
-      INFO("step " << step << ", neighbourhood landmarks " << hood_landmarks);
+    for (int variant = 0; variant < 4; ++variant) {
+      const std::uint32_t hood_landmarks = variant % 2 == 0 ? 0u : static_cast<std::uint32_t>(distinct);
+      const bool bounded = variant >= 2;  // the fallback ordering, in its own bound
+      INFO("step " << step << ", neighbourhood landmarks " << hood_landmarks << (bounded ? ", bounded ordering" : ""));
       neighborhood::NeighborhoodConfig config = configFor(team, per_robot);
       config.max_landmarks = hood_landmarks;
+      config.bounded_ordering = bounded;
       neighborhood::NeighborhoodConfig roomy_config = config;
       roomy_config.solver_workspace_bytes = std::size_t(32) << 20;
+      roomy_config.bounded_ordering = false;
       test::OwnedNeighborhood exact(config);
       test::OwnedNeighborhood roomy(roomy_config);
       CHECK(exact.buffer.size() == neighborhood::NeighborhoodMap::requiredBytes(config));

@@ -181,15 +181,15 @@ TEST_CASE("Robot: one scratch for every phase, placement in two regions, and cov
     }
   }
   REQUIRE(placed.refreshNeighborhood() == Status::kOk);
-  const neighborhood::NeighborhoodMap& map = placed.neighborhoodMap();
+  neighborhood::NeighborhoodMap& map = placed.neighborhoodMap();
   CHECK(map.summary().graphs_fused == 3);
   const LandmarkId id = map.landmarkId(0);
   Mat2 before, after;
-  REQUIRE(const_cast<neighborhood::NeighborhoodMap&>(map).landmarkCovariance(id, &before) == Status::kOk);
+  REQUIRE(map.landmarkCovariance(id, &before) == Status::kOk);
   // A local phase takes the same scratch: the neighbourhood's factorization there is gone, and the
   // next covariance query rebuilds it at the same solution.
   REQUIRE(placed.optimizeLocal() == Status::kOk);
-  REQUIRE(const_cast<neighborhood::NeighborhoodMap&>(map).landmarkCovariance(id, &after) == Status::kOk);
+  REQUIRE(map.landmarkCovariance(id, &after) == Status::kOk);
   CHECK(after(0, 0) == Approx(before(0, 0)).epsilon(1e-6));
   CHECK(after(0, 1) == Approx(before(0, 1)).epsilon(1e-6).margin(1e-12));
   CHECK(after(1, 1) == Approx(before(1, 1)).epsilon(1e-6));

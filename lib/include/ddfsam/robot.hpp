@@ -115,6 +115,8 @@ class Robot {
   /// first share() (no own graph, no gauge); the solver's status otherwise.
   Status refreshNeighborhood(const neighborhood::NeighborhoodParams& params = {});
   const neighborhood::NeighborhoodMap& neighborhoodMap() const { return neighborhood_; }
+  /// Mutable for covariance queries (NeighborhoodMap::landmarkCovariance), a phase of the scratch.
+  neighborhood::NeighborhoodMap& neighborhoodMap() { return neighborhood_; }
 
   const local::LocalMap& localMap() const { return local_; }
   local::LocalMap& localMap() { return local_; }

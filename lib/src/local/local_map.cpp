@@ -337,6 +337,7 @@ Status LocalMap::setChainOrdering(bool landmarks_by_id) {
 // Keeps the minimum-degree ordering in ordering_ if its factorization fits the workspace (counted
 // from the structure), else falls back to the chain ordering, which always fits.
 Status LocalMap::fitOrdering(bool damped, bool landmarks_by_id) {
+  if (config_.bounded_ordering) return setChainOrdering(landmarks_by_id);
   std::size_t need = 0;
   const Status counted = solver_.countWorkspace(system_, ordering_, damped, &need);
   if (counted == Status::kOk && need <= solver_.workspaceCapacity()) return Status::kOk;

@@ -50,16 +50,22 @@ std::uint64_t NeighborhoodMap::fallbackWorkspaceBound(const NeighborhoodConfig& 
   const std::uint64_t key_bytes = 4 * (m + 2) + 16;  // a block's keys, aligned
   std::uint64_t peak = 0;
   // Private steps. Every private landmark is one of the L distinct ones: their conditionals hold
-  // at most 2 min(L, K m) rows of at most 3 + 2m + 1 scalars, in at most K ceil(m / 127) blocks.
-  const std::uint64_t per_block = 2 * 127;
+  // at most 2 min(L, K m) rows of at most 3 + 2m + 1 scalars, in at most K ceil(m / 127) blocks of
+  // at most min(m, 127) landmarks. A block's step stacks its damping rows, its graph's factor (2m
+  // rows) and, for a graph of more than one block, the previous block's pending factor; alive
+  // meanwhile: one pending factor per graph done, that one, and the step's own.
+  const std::uint64_t block_dim = 2 * minU64(m, 127);
+  const bool chained_blocks = m > 127;
   const std::uint64_t private_rows = 2 * minU64(L, K * m);
   const std::uint64_t blocks = K * ((m + 126) / 127);
   const std::uint64_t private_conds =
-      sizeof(Scalar) * private_rows * (graph_cols + 1) + blocks * (key_bytes + 4 * per_block + 3 * 16);
+      sizeof(Scalar) * private_rows * (graph_cols + 1) + blocks * (key_bytes + 4 * block_dim + 3 * 16);
   {
-    const std::uint64_t rows = per_block + 2 * m + graph_cols;  // damping, the graph, a pending factor
-    const std::uint64_t stack_rows = minU64(rows, graph_cols + maxU64(2 * m, graph_cols) + per_block);
-    peak = scales + private_conds + (K + 1) * pending +
+    const std::uint64_t rows = block_dim + 2 * m + (chained_blocks ? graph_cols : 0);
+    const std::uint64_t tallest = chained_blocks ? maxU64(2 * m, graph_cols) : 2 * m;
+    const std::uint64_t stack_rows = minU64(rows, graph_cols + tallest + block_dim);
+    const std::uint64_t pendings = K + (chained_blocks ? 1 : 0);
+    peak = scales + private_conds + pendings * pending +
            linear::SparseQr::stackBytes(static_cast<std::uint32_t>(stack_rows), graph_cols);
   }
   // Shared steps: at most S shared landmarks (each in two graphs or more, all distinct).
@@ -72,14 +78,14 @@ std::uint64_t NeighborhoodMap::fallbackWorkspaceBound(const NeighborhoodConfig& 
   for (std::uint64_t v = 0; v < frames + S; ++v) {
     const std::uint64_t dv = v < frames ? 3 : 2;
     // The pending factors alive descend from disjoint groups of the K graphs; one from g graphs
-    // has at most c = min(n, g w) columns and as many rows, c (c + 1) scalars at most. The worst
-    // grouping: g graphs per factor, K / g of them (the largest over g).
+    // has at most c = min(n, g w) columns and as many rows, stored packed: c (c + 3) / 2 scalars
+    // at most. The worst grouping: g graphs per factor, K / g of them (the largest over g).
     std::uint64_t alive = 0;
     for (std::uint64_t g = 1; g <= K; ++g) {
       const std::uint64_t c = minU64(n, g * w);
       const std::uint64_t groups = K / g;
       const std::uint64_t rest = minU64(n, (K % g) * w);
-      alive = maxU64(alive, sizeof(Scalar) * (groups * c * (c + 1) + rest * (rest + 1)));
+      alive = maxU64(alive, sizeof(Scalar) * (groups * c * (c + 3) / 2 + rest * (rest + 3) / 2));
     }
     alive += K * (key_bytes + 4 * n + 3 * 16);
     const std::uint64_t cond = linear::SparseQr::conditionalBytes(static_cast<std::uint32_t>(vars), static_cast<std::uint32_t>(dv), static_cast<std::uint32_t>(n));
@@ -255,11 +261,13 @@ void NeighborhoodMap::endPhase() {
 // Minimum degree if its factorization fits the workspace, else the fallback ordering (private
 // blocks, frames, shared landmarks), whose need fallbackWorkspaceBound() covers.
 Status NeighborhoodMap::fitOrdering() {
-  std::size_t need = 0;
-  const Status counted = solver_.countWorkspace(system_, ordering_, /*damped=*/true, &need);
-  if (counted == Status::kOk && need <= solver_.workspaceCapacity()) return Status::kOk;
-  if (counted != Status::kOk && counted != Status::kOutOfMemory) return counted;
-  ++fallbacks_;
+  if (!config_.bounded_ordering) {
+    std::size_t need = 0;
+    const Status counted = solver_.countWorkspace(system_, ordering_, /*damped=*/true, &need);
+    if (counted == Status::kOk && need <= solver_.workspaceCapacity()) return Status::kOk;
+    if (counted != Status::kOk && counted != Status::kOutOfMemory) return counted;
+    ++fallbacks_;
+  }
   std::uint32_t n = 0;
   // buildVariables() creates the frames, then the private blocks, then the shared landmarks.
   for (std::uint32_t v = num_frame_variables_; v < first_shared_variable_; ++v) order_scratch_[n++] = v;

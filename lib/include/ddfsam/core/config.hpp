@@ -27,6 +27,10 @@ struct Config {
   /// falls back to an ordering whose need that bound covers by construction. A smaller figure
   /// gives up that guarantee (a solve may then fail with kOutOfMemory).
   std::size_t solver_workspace_bytes = 0;
+  /// Always eliminate in the fallback ordering (poses in order, then the landmarks), whose memory
+  /// the default workspace bound covers, instead of minimum degree: the same solution, usually
+  /// slower; for tests of the bound and for ports that want every solve's memory fixed.
+  bool bounded_ordering = false;
   /// Window mode of the local map. false (batch, the default): addPose on a map that holds
   /// max_poses poses returns kCapacityExceeded. true (sliding window): addPose first marginalizes
   /// the oldest pose into a dense Gaussian prior on the next pose and the landmarks it touches,

@@ -41,6 +41,10 @@ struct NeighborhoodConfig {
   /// these capacities (a solve whose minimum-degree ordering would need more falls back to an
   /// ordering the bound covers by construction). A smaller figure gives up that guarantee.
   std::size_t solver_workspace_bytes = 0;
+  /// Always eliminate in the fallback ordering (private blocks, frames, shared landmarks), whose
+  /// memory the default bound covers, instead of minimum degree (tests of the bound; ports that
+  /// want every solve's memory fixed).
+  bool bounded_ordering = false;
 };
 
 struct NeighborhoodParams {
