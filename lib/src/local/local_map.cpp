@@ -314,15 +314,12 @@ Status LocalMap::initAt(const Config& config, void* persistent, std::size_t pers
 Status LocalMap::beginPhase() {
   Arena arena = scratch().begin();
   DDF_TRY(layOutScratch(arena, config_));
-  phase_layout_bytes_ = arena.used() - solver_.workspaceCapacity();
+  phases_.begun(arena, solver_.workspaceCapacity(), scratch().epoch());
   return Status::kOk;
 }
 
 void LocalMap::endPhase() {
-  const std::size_t live = phase_layout_bytes_ + solver_.workspaceHighWater();
-  if (solver_.workspaceHighWater() > solver_high_water_) solver_high_water_ = solver_.workspaceHighWater();
-  scratch().recordPeak(live);
-  if (live > scratch_high_water_) scratch_high_water_ = live;
+  phases_.ended(scratch(), solver_.workspaceHighWater());
 }
 
 // Poses in window order, then the landmarks (by id when `by_id`, else by slot): the ordering whose
@@ -462,13 +459,7 @@ Status LocalMap::marginalizeOldest() {
   //    overwritten. Prior column of small-system variable v >= 1: its offset minus the oldest pose's 3.
   prior_.reset(oldest + 1, poses_[1], nl);
   for (std::uint32_t j = 0; j < nl; ++j) prior_.setLandmark(j, marg_slots_[j], landmarks_[marg_slots_[j]]);
-  for (linear::VarIndex v = 1; v < 2 + nl; ++v) {
-    copyConditional(
-        solver_.conditional(v), system_, [this](linear::VarIndex u) { return system_.offset(u) - 3; },
-        [this](std::uint32_t row, std::uint32_t col, Scalar value) { prior_.mutableR(row, col) = value; },
-        [this](std::uint32_t row, Scalar value) { prior_.mutableD(row) = value; });
-  }
-  marginalized_cost_ += Scalar(0.5) * solver_.residualSquaredNorm();
+  setPriorFromConditionals(1, 2 + nl);
 
   // Remove the pose: its variable (later ones renumber down, order kept), its window slot and
   // odometry (shift by one: O(window)), its measurements (compacted, order kept).
@@ -493,6 +484,21 @@ Status LocalMap::marginalizeOldest() {
   ++first_pose_;
   --num_poses_;
   return Status::kOk;
+}
+
+// The new prior from the factorized small system of a marginalization or a retirement: the
+// conditionals of variables first .. end - 1 (the eliminated ones come before `first`, and the
+// prior's column of a kept variable is its offset minus theirs); the rows set aside are the
+// marginalized factors' cost at their optimum.
+void LocalMap::setPriorFromConditionals(linear::VarIndex first, linear::VarIndex end) {
+  const std::uint32_t shift = system_.offset(first);
+  for (linear::VarIndex v = first; v < end; ++v) {
+    copyConditional(
+        solver_.conditional(v), system_, [this, shift](linear::VarIndex u) { return system_.offset(u) - shift; },
+        [this](std::uint32_t row, std::uint32_t col, Scalar value) { prior_.mutableR(row, col) = value; },
+        [this](std::uint32_t row, Scalar value) { prior_.mutableD(row) = value; });
+  }
+  marginalized_cost_ += Scalar(0.5) * solver_.residualSquaredNorm();
 }
 
 // Retires the landmark observed longest ago among those no measurement in the window references
@@ -542,13 +548,7 @@ Status LocalMap::retireLandmark() {
     }
     prior_.reset(prior_.pose(), prior_.poseLinearizationPoint(), nl - 1);
     for (std::uint32_t i = 0; i + 1 < nl; ++i) prior_.setLandmark(i, marg_slots_[i], candidate_landmarks_[i]);
-    for (linear::VarIndex v = 1; v < 1 + nl; ++v) {
-      copyConditional(
-          solver_.conditional(v), system_, [this](linear::VarIndex u) { return system_.offset(u) - 2; },
-          [this](std::uint32_t row, std::uint32_t col, Scalar value) { prior_.mutableR(row, col) = value; },
-          [this](std::uint32_t row, Scalar value) { prior_.mutableD(row) = value; });
-    }
-    marginalized_cost_ += Scalar(0.5) * solver_.residualSquaredNorm();
+    setPriorFromConditionals(1, 1 + nl);
   }
   removeLandmarkSlot(victim);
   ++retired_landmarks_;

@@ -378,7 +378,7 @@ Status NeighborhoodMap::landmarkCovariance(LandmarkId id, Mat2* covariance) {
   for (std::uint32_t e = 0; e < table_size_; ++e)
     if (table_ids_[e] == id && landmark_variable_[e] >= 0) entry = e;
   if (entry == table_size_) return Status::kNotFound;
-  if (!covariance_ready_ || scratch().epoch() != phase_epoch_) {
+  if (!covariance_ready_ || scratch().epoch() != phases_.epoch()) {
     // The information at the solution: the reduced system is exactly the constrained problem's
     // Jacobian on its free variables, so its inverse is the covariance on the constraint surface.
     // A phase of its own: the scratch is laid out afresh (whatever used it since the solve), the

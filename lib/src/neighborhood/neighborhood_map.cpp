@@ -246,16 +246,12 @@ Status NeighborhoodMap::layOutScratch(Arena& arena, const NeighborhoodConfig& co
 Status NeighborhoodMap::beginPhase() {
   Arena arena = scratch().begin();
   DDF_TRY(layOutScratch(arena, config_));
-  phase_layout_bytes_ = arena.used() - solver_.workspaceCapacity();
-  phase_epoch_ = scratch().epoch();
+  phases_.begun(arena, solver_.workspaceCapacity(), scratch().epoch());
   return Status::kOk;
 }
 
 void NeighborhoodMap::endPhase() {
-  const std::size_t live = phase_layout_bytes_ + solver_.workspaceHighWater();
-  if (solver_.workspaceHighWater() > solver_high_water_) solver_high_water_ = solver_.workspaceHighWater();
-  scratch().recordPeak(live);
-  if (live > scratch_high_water_) scratch_high_water_ = live;
+  phases_.ended(scratch(), solver_.workspaceHighWater());
 }
 
 // Minimum degree if its factorization fits the workspace, else the fallback ordering (private

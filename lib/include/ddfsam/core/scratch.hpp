@@ -43,4 +43,31 @@ class Scratch {
   std::size_t high_water_ = 0;
 };
 
+/// A module's record of its phases in a Scratch: what its layout takes besides the solver
+/// workspace, the scratch epoch its last phase began at, and the largest live peaks reached.
+class PhaseMeter {
+ public:
+  /// The phase's layout is `arena` (over the scratch), `workspace_capacity` of it the workspace.
+  void begun(const Arena& arena, std::size_t workspace_capacity, std::uint32_t epoch) {
+    layout_bytes_ = arena.used() - workspace_capacity;
+    epoch_ = epoch;
+  }
+  /// The phase is over; the solver's live peak in it was `workspace_peak`.
+  void ended(Scratch& scratch, std::size_t workspace_peak) {
+    const std::size_t live = layout_bytes_ + workspace_peak;
+    scratch.recordPeak(live);
+    if (live > scratch_high_water_) scratch_high_water_ = live;
+    if (workspace_peak > workspace_high_water_) workspace_high_water_ = workspace_peak;
+  }
+  std::uint32_t epoch() const { return epoch_; }
+  std::size_t scratchHighWater() const { return scratch_high_water_; }
+  std::size_t workspaceHighWater() const { return workspace_high_water_; }
+
+ private:
+  std::size_t layout_bytes_ = 0;
+  std::uint32_t epoch_ = 0;
+  std::size_t scratch_high_water_ = 0;
+  std::size_t workspace_high_water_ = 0;
+};
+
 }  // namespace ddfsam

@@ -134,9 +134,9 @@ class LocalMap {
   /// Bytes of the caller memory in use (persistent and scratch), and the solver workspace's live
   /// high-water mark over every solve so far.
   std::size_t bytesUsed() const { return bytes_used_; }
-  std::size_t solverWorkspaceHighWater() const { return solver_high_water_; }
+  std::size_t solverWorkspaceHighWater() const { return phases_.workspaceHighWater(); }
   /// The largest live scratch use of any solve so far (layout plus the workspace's live peak).
-  std::size_t scratchHighWater() const { return scratch_high_water_; }
+  std::size_t scratchHighWater() const { return phases_.scratchHighWater(); }
   /// Solves whose minimum-degree ordering did not fit the workspace and ran on the chain ordering.
   std::uint32_t chainFallbacks() const { return chain_fallbacks_; }
   /// Landmarks retired so far (Config::retire_landmarks) to make room for new ones.
@@ -169,15 +169,14 @@ class LocalMap {
                      Scalar* cost) const;
   Status marginalizeOldest();
   Status retireLandmark();
+  void setPriorFromConditionals(linear::VarIndex first, linear::VarIndex end);
   void removeLandmarkSlot(std::uint32_t slot);
   Scalar costAt(const geometry::Pose2* poses, const geometry::Point2* landmarks) const;
 
   Config config_;
   Scratch own_scratch_;                 // the single-buffer init's
   Scratch* external_scratch_ = nullptr;  // a shared one (Robot)
-  std::size_t phase_layout_bytes_ = 0;
-  std::size_t scratch_high_water_ = 0;
-  std::size_t solver_high_water_ = 0;  // the largest solver live peak of any phase
+  PhaseMeter phases_;
   std::uint32_t chain_fallbacks_ = 0;
   // Persistent.
   geometry::Pose2* poses_ = nullptr;  // poses_[w]: pose firstPose() + w

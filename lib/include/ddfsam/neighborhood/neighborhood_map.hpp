@@ -155,9 +155,9 @@ class NeighborhoodMap {
 
   /// Bytes of the caller buffer in use, and the solver workspace's high-water mark.
   std::size_t bytesUsed() const { return bytes_used_; }
-  std::size_t solverWorkspaceHighWater() const { return solver_high_water_; }
+  std::size_t solverWorkspaceHighWater() const { return phases_.workspaceHighWater(); }
   /// The largest live scratch use of any solve or covariance query so far.
-  std::size_t scratchHighWater() const { return scratch_high_water_; }
+  std::size_t scratchHighWater() const { return phases_.scratchHighWater(); }
   /// Solves whose minimum-degree ordering did not fit the workspace and ran on the fallback one.
   std::uint32_t orderingFallbacks() const { return fallbacks_; }
 
@@ -198,10 +198,7 @@ class NeighborhoodMap {
   NeighborhoodConfig config_;
   Scratch own_scratch_;                  // the single-buffer init's
   Scratch* external_scratch_ = nullptr;  // a shared one (Robot)
-  std::uint32_t phase_epoch_ = 0;        // the scratch epoch of the last phase
-  std::size_t phase_layout_bytes_ = 0;
-  std::size_t scratch_high_water_ = 0;
-  std::size_t solver_high_water_ = 0;  // the largest solver live peak of any phase
+  PhaseMeter phases_;
   std::uint32_t fallbacks_ = 0;
   std::uint32_t num_frame_variables_ = 0;   // variables [0, this) are frames,
   std::uint32_t first_shared_variable_ = 0;  // [frames, this) private blocks, the rest shared
