@@ -174,53 +174,52 @@ class LocalMap {
   Scalar costAt(const geometry::Pose2* poses, const geometry::Point2* landmarks) const;
 
   Config config_;
-  Scratch own_scratch_;                 // the single-buffer init's
+  Scratch own_scratch_;                  // the single-buffer init's
   Scratch* external_scratch_ = nullptr;  // a shared one (Robot)
   PhaseMeter phases_;
   std::uint32_t chain_fallbacks_ = 0;
-  // Persistent.
-  geometry::Pose2* poses_ = nullptr;  // poses_[w]: pose firstPose() + w
-  std::uint32_t* pose_measurements_ = nullptr;  // per window position: its measurements
-  PoseIndex* last_seen_ = nullptr;              // per landmark slot: the last pose that observed it
   std::uint32_t retired_landmarks_ = 0;
-  // Scratch (valid during a phase only).
-  geometry::Pose2* candidate_poses_ = nullptr;
+  // --- Persistent (layOutPersistent).
+  geometry::Pose2* poses_ = nullptr;            // poses_[w]: pose firstPose() + w
+  std::uint32_t* pose_measurements_ = nullptr;  // per window position: its measurements
   geometry::Point2* landmarks_ = nullptr;
-  geometry::Point2* candidate_landmarks_ = nullptr;
   LandmarkId* landmark_ids_ = nullptr;
+  PoseIndex* last_seen_ = nullptr;              // per landmark slot: the last pose that observed it
   factors::PriorPose2 anchor_;
   factors::RobustKernel robust_;
   factors::BetweenPose2* odometry_ = nullptr;  // odometry_[w] links poses_[w] to poses_[w + 1]
-  Measurement* measurements_ = nullptr;
+  Measurement* measurements_ = nullptr;        // as measured; linearized into the scratch
   // Variable v of the linear system: poses and landmarks in order of creation (a marginalized
-  // pose's variable is removed and the later ones renumbered down, order kept).
+  // pose's or a retired landmark's variable is removed and the later ones renumbered down).
   std::uint32_t* pose_variable_ = nullptr;
   std::uint32_t* landmark_variable_ = nullptr;
   std::uint8_t* variable_dims_ = nullptr;
-  std::uint32_t* variable_item_ = nullptr;        // per variable: its pose index or landmark slot
-  std::uint8_t* landmark_flags_ = nullptr;        // per variable: 1 for landmarks (condense)
-  std::uint32_t* slot_by_id_ = nullptr;           // landmark slots in increasing id order
-  std::uint32_t* landmark_rank_ = nullptr;        // landmark slot -> its rank in id order
-  linear::VarIndex* order_scratch_ = nullptr;     // condense's ordering
+  std::uint32_t* variable_item_ = nullptr;  // per variable: its pose index or landmark slot
   std::uint32_t condense_sequence_ = 0;
-  // Sliding window: the prior, and scratch for marginalizing and for the prior's keys.
-  MarginalPrior prior_;
-  std::uint32_t* marg_slots_ = nullptr;      // the next prior's landmark slots (max_prior_landmarks)
-  std::uint32_t* marg_local_ = nullptr;      // landmark slot -> its block in the next prior
-  std::uint8_t* marg_dims_ = nullptr;        // variable dims of the marginalization system
-  linear::VarIndex* prior_keys_ = nullptr;   // keys of the prior factor
+  MarginalPrior prior_;                      // sliding window only
   Scalar marginalized_cost_ = 0;
   PoseIndex first_pose_ = 0;
   std::uint32_t num_variables_ = 0;
   LandmarkIndex index_;
+  std::uint32_t num_poses_ = 0;
+  std::uint32_t num_landmarks_ = 0;
+  std::uint32_t num_measurements_ = 0;
+  // --- Scratch (layOutScratch: valid during a phase only).
+  geometry::Pose2* candidate_poses_ = nullptr;
+  geometry::Point2* candidate_landmarks_ = nullptr;
+  std::uint8_t* landmark_flags_ = nullptr;     // per variable: 1 for landmarks (condense)
+  std::uint32_t* slot_by_id_ = nullptr;        // landmark slots in increasing id order
+  std::uint32_t* landmark_rank_ = nullptr;     // landmark slot -> its rank in id order
+  linear::VarIndex* order_scratch_ = nullptr;  // condense's ordering, the chain ordering
+  std::uint32_t* marg_slots_ = nullptr;        // the next prior's landmark slots (max_prior_landmarks)
+  std::uint32_t* marg_local_ = nullptr;        // landmark slot -> its block in the next prior
+  std::uint8_t* marg_dims_ = nullptr;          // variable dims of the marginalization system
+  linear::VarIndex* prior_keys_ = nullptr;     // keys of the prior factor
   linear::LinearSystem system_;
   linear::Ordering ordering_;
   linear::MinimumDegree minimum_degree_;
   linear::SparseQr solver_;
   nonlinear::LmWorkspace lm_workspace_;
-  std::uint32_t num_poses_ = 0;
-  std::uint32_t num_landmarks_ = 0;
-  std::uint32_t num_measurements_ = 0;
   std::size_t bytes_used_ = 0;
   bool initialized_ = false;
 };
