@@ -27,7 +27,7 @@ struct Sent {
 
 Sent localSide(const RobotData& robot, const DdfOptions& options, DdfRobotOutcome* out) {
   Sent sent;
-  const Config config = configFor(robot);
+  const Config config = configFor(robot, options.capacities);
   std::vector<unsigned char> buffer(local::LocalMap::requiredBytes(config));
   local::LocalMap map;
   auto fail = [&](Status st, const std::string& what) {
@@ -38,14 +38,21 @@ Sent localSide(const RobotData& robot, const DdfOptions& options, DdfRobotOutcom
   Clock::time_point start = Clock::now();
   Status st = map.init(config, buffer.data(), buffer.size());
   std::string why;
-  if (st == Status::kOk) st = loadRobotIntoLocalMap(robot, map, &why);
+  CapacityExceeded exceeded;
+  if (st == Status::kOk) st = loadRobotIntoLocalMap(robot, map, &why, &config, &exceeded);
+  if (st == Status::kCapacityExceeded && !exceeded.capacity.empty()) {
+    out->status = sent.status = st;
+    out->message = why;  // "robot r: capacity exceeded: max_... = N (...)"
+    out->exceeded_capacity = exceeded.capacity;
+    return sent;
+  }
   if (st != Status::kOk) return fail(st, why.empty() ? "local map" : why);
   map.setRobustKernel(options.robust);
   const nonlinear::LmSummary summary = map.optimize();
   out->local_ms = msSince(start);
   out->local_iterations = summary.iterations;
   if (summary.status != Status::kOk) return fail(summary.status, "local optimization");
-  for (std::uint32_t k = 0; k < map.numPoses(); ++k) {
+  for (local::PoseIndex k = map.firstPose(); k < map.nextPoseIndex(); ++k) {  // a window: its last poses
     const geometry::Pose2 p = map.pose(k).value();
     out->local_poses.push_back(PoseXYT{double(p.x()), double(p.y()), double(p.theta())});
   }
@@ -90,6 +97,7 @@ void neighborhoodSide(const Scenario& scenario, std::size_t self, const std::vec
   config.self_robot_id = static_cast<std::uint16_t>(self_id);
   config.max_graphs = static_cast<std::uint32_t>(scenario.robots.size());
   config.max_graph_landmarks = max_graph_landmarks;
+  config.max_landmarks = options.capacities.neighborhood_landmarks;  // 0: max_graphs x max_graph_landmarks
   std::vector<unsigned char> buffer(neighborhood::NeighborhoodMap::requiredBytes(config));
   neighborhood::NeighborhoodMap map;
   GraphStorage received;
@@ -163,7 +171,7 @@ DdfResult runDdfDirect(const Scenario& scenario, const DdfOptions& options) {
   for (std::size_t r = 0; r < scenario.robots.size(); ++r) {
     result.robots[r].id = scenario.robots[r].id;
     sent[r] = localSide(scenario.robots[r], options, &result.robots[r]);
-    max_graph_landmarks = std::max(max_graph_landmarks, configFor(scenario.robots[r]).max_landmarks);
+    max_graph_landmarks = std::max(max_graph_landmarks, configFor(scenario.robots[r], options.capacities).max_landmarks);
   }
   for (std::size_t r = 0; r < scenario.robots.size(); ++r) {
     // A robot with no graph of its own has no gauge: it has no neighbourhood map either.

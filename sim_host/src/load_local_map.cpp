@@ -34,7 +34,12 @@ Config configFor(const CircleScenario& scenario) {
   return c;
 }
 
-Status loadRobotIntoLocalMap(const RobotData& robot, local::LocalMap& map, std::string* why) {
+Status loadRobotIntoLocalMap(const RobotData& robot, local::LocalMap& map, std::string* why, const Config* config,
+                             CapacityExceeded* exceeded) {
+  auto named = [&](const CapacityExceeded& what) {
+    *why = "robot " + std::to_string(robot.id) + ": " + what.message;
+    if (exceeded != nullptr) *exceeded = what;
+  };
   const int n = static_cast<int>(robot.initial.size());
   std::vector<const Odometry*> next(n > 0 ? n : 0, nullptr);
   for (const Odometry& o : robot.odometry) {
@@ -59,21 +64,27 @@ Status loadRobotIntoLocalMap(const RobotData& robot, local::LocalMap& map, std::
         for (int c = 0; c < 3; ++c) info(r, c) = static_cast<Scalar>(o.info[r][c]);
       const auto added = map.addPose(geometry::Pose2(Scalar(o.delta.x), Scalar(o.delta.y), Scalar(o.delta.theta)), info);
       if (!added.ok()) {
-        *why = "robot " + std::to_string(robot.id) + ": pose " + std::to_string(k) + ": " + statusName(added.status());
+        if (config != nullptr && added.status() == Status::kCapacityExceeded) named(poseCapacityExceeded(*config, map, k));
+        else *why = "robot " + std::to_string(robot.id) + ": pose " + std::to_string(k) + ": " + statusName(added.status());
         return added.status();
       }
     }
     const PoseXYT& x = robot.initial[k];
     DDF_TRY(map.setPoseEstimate(static_cast<local::PoseIndex>(k), geometry::Pose2(Scalar(x.x), Scalar(x.y), Scalar(x.theta))));
+    std::uint32_t of_pose = 0;  // measurements added to pose k
     for (; m < robot.measurements.size() && robot.measurements[m].pose == k; ++m) {
       const BearingRangeMeasurement& b = robot.measurements[m];
       if (!(b.range > 0)) continue;  // a non-positive range says nothing; the naive solve skips it too
       const Status st = map.addBearingRange(static_cast<local::PoseIndex>(k), b.landmark, Scalar(b.bearing), Scalar(b.range),
                                             Scalar(b.sigma_bearing), Scalar(b.sigma_range));
       if (st != Status::kOk) {
-        *why = "robot " + std::to_string(robot.id) + ": measurement from pose " + std::to_string(k) + ": " + statusName(st);
+        if (config != nullptr && st == Status::kCapacityExceeded)
+          named(measurementCapacityExceeded(*config, map, static_cast<LandmarkId>(b.landmark), of_pose, k));
+        else
+          *why = "robot " + std::to_string(robot.id) + ": measurement from pose " + std::to_string(k) + ": " + statusName(st);
         return st;
       }
+      ++of_pose;
     }
   }
   if (m != robot.measurements.size()) {

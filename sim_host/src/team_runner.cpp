@@ -7,6 +7,7 @@
 #include <set>
 
 #include "ddfsam/robot.hpp"
+#include "ddfsam_sim/capacities.hpp"
 #include "ddfsam_sim/load_local_map.hpp"
 
 namespace ddfsam::sim {
@@ -25,6 +26,7 @@ std::uint64_t micros(double seconds) { return static_cast<std::uint64_t>(std::ll
 struct Member {
   std::vector<unsigned char> buffer;
   Robot robot;
+  RobotConfig config;
   const RobotData* data = nullptr;
   std::vector<const Odometry*> next;  // next[k]: odometry k -> k + 1
   std::size_t measurement = 0;        // next measurement to feed
@@ -33,9 +35,11 @@ struct Member {
   bool failed = false;                // its data could not be fed: out for good
   bool has_map = false;
   int last_refresh_step = -1000000;
+  CapacityExceeded exceeded;          // what feed() ran into, when it returned kCapacityExceeded
 };
 
-// Feeds pose `k` (its odometry from k - 1 first) and the measurements taken there.
+// Feeds pose `k` (its odometry from k - 1 first) and the measurements taken there. On
+// kCapacityExceeded, m.exceeded names the capacity.
 Status feed(Member& m, int k) {
   if (k > 0) {
     const Odometry& o = *m.next[k - 1];
@@ -43,14 +47,22 @@ Status feed(Member& m, int k) {
     for (int r = 0; r < 3; ++r)
       for (int c = 0; c < 3; ++c) info(r, c) = static_cast<Scalar>(o.info[r][c]);
     const auto added = m.robot.addPose(geometry::Pose2(Scalar(o.delta.x), Scalar(o.delta.y), Scalar(o.delta.theta)), info);
-    if (!added.ok()) return added.status();
+    if (!added.ok()) {
+      if (added.status() == Status::kCapacityExceeded) m.exceeded = poseCapacityExceeded(m.config.local, m.robot.localMap(), k);
+      return added.status();
+    }
   }
   const std::vector<BearingRangeMeasurement>& ms = m.data->measurements;
+  std::uint32_t of_pose = 0;  // measurements added to pose k
   for (; m.measurement < ms.size() && ms[m.measurement].pose == k; ++m.measurement) {
     const BearingRangeMeasurement& b = ms[m.measurement];
     if (!(b.range > 0)) continue;  // says nothing (the other loaders skip it too)
-    DDF_TRY(m.robot.addBearingRange(static_cast<local::PoseIndex>(k), b.landmark, Scalar(b.bearing), Scalar(b.range),
-                                    Scalar(b.sigma_bearing), Scalar(b.sigma_range)));
+    const Status st = m.robot.addBearingRange(static_cast<local::PoseIndex>(k), b.landmark, Scalar(b.bearing),
+                                              Scalar(b.range), Scalar(b.sigma_bearing), Scalar(b.sigma_range));
+    if (st == Status::kCapacityExceeded)
+      m.exceeded = measurementCapacityExceeded(m.config.local, m.robot.localMap(), b.landmark, of_pose, k);
+    if (st != Status::kOk) return st;
+    ++of_pose;
   }
   return Status::kOk;
 }
@@ -61,12 +73,16 @@ bool prepare(const Scenario& scenario, const TeamRunOptions& options, std::vecto
     *error = "the radio needs true positions: the scenario has no truth poses for every robot";
     return false;
   }
+  const Capacities& capacities = options.ddf.capacities;
   std::uint32_t team_landmarks = 1;
   std::set<int> all_landmarks;
   for (const RobotData& r : scenario.robots) {
-    team_landmarks = std::max(team_landmarks, configFor(r).max_landmarks);
+    team_landmarks = std::max(team_landmarks, configFor(r, capacities).max_landmarks);
     for (const BearingRangeMeasurement& m : r.measurements) all_landmarks.insert(m.landmark);
   }
+  // Planned landmark capacities leave the neighbourhood map to them too (0: the library's default,
+  // slots x landmarks); otherwise it holds the scenario's landmarks.
+  const bool planned_landmarks = capacities.landmarks > 0 || capacities.neighborhood_landmarks > 0;
   const int team = static_cast<int>(scenario.robots.size());
   for (std::size_t r = 0; r < scenario.robots.size(); ++r) {
     const RobotData& data = scenario.robots[r];
@@ -89,13 +105,14 @@ bool prepare(const Scenario& scenario, const TeamRunOptions& options, std::vecto
         *error = "robot " + std::to_string(data.id) + ": measurements are not sorted by pose";
         return false;
       }
-    RobotConfig config;
+    RobotConfig& config = m->config;
     config.robot_id = static_cast<std::uint16_t>(data.id);
-    config.local = configFor(data);
+    config.local = configFor(data, capacities);
     config.local.max_landmarks = team_landmarks;  // one capacity for the whole team
     config.team_max_landmarks = team_landmarks;
     config.max_slots = static_cast<std::uint32_t>(options.slots > 0 ? options.slots : team);
-    config.neighborhood_max_landmarks = static_cast<std::uint32_t>(all_landmarks.size());
+    config.neighborhood_max_landmarks =
+        planned_landmarks ? capacities.neighborhood_landmarks : static_cast<std::uint32_t>(all_landmarks.size());
     config.precision = options.ddf.precision;
     config.protocol.mtu = static_cast<std::uint32_t>(options.radio.mtu);
     config.protocol.announce_interval_us = options.announce_interval_us;
@@ -107,7 +124,10 @@ bool prepare(const Scenario& scenario, const TeamRunOptions& options, std::vecto
         std::max<std::uint64_t>(micros(4 * fragment_air + 2 * options.radio.latency_s), 100000);
     m->buffer.assign(Robot::requiredBytes(config), 0);
     if (m->buffer.empty() || m->robot.init(config, m->buffer.data(), m->buffer.size()) != Status::kOk) {
-      *error = "robot " + std::to_string(data.id) + ": cannot configure a Robot for it";
+      *error = "robot " + std::to_string(data.id) + ": cannot configure a Robot for it (the library refuses its " +
+               "capacities: max_poses " + std::to_string(config.local.max_poses) + ", max_landmarks " +
+               std::to_string(config.local.max_landmarks) + ", max_measurements " +
+               std::to_string(config.local.max_measurements) + ", slots " + std::to_string(config.max_slots) + ")";
       return false;
     }
     m->robot.localMap().setRobustKernel(options.ddf.robust);
@@ -134,6 +154,18 @@ void refresh(Member& m, const TeamRunOptions& options, DdfRobotOutcome* out, int
   ++out->refreshes;
   const neighborhood::NeighborhoodMap& map = m.robot.neighborhoodMap();
   out->status = st;
+  if (st == Status::kCapacityExceeded) {
+    // The slots hold graphs within K and the team's landmarks (the protocol and the validator see
+    // to that): what overflowed is the table of distinct landmarks. The robot goes on.
+    const std::uint64_t capacity = m.config.neighborhood_max_landmarks != 0
+                                       ? m.config.neighborhood_max_landmarks
+                                       : std::uint64_t(m.config.max_slots) * m.config.team_max_landmarks;
+    out->exceeded_capacity = "neighborhood_max_landmarks";
+    out->message = "robot " + std::to_string(m.data->id) + ": capacity exceeded: neighborhood_max_landmarks = " +
+                   std::to_string(capacity) + " (the " + std::to_string(m.robot.protocol().slots().count()) +
+                   " graphs held at step " + std::to_string(step) + " have more distinct landmarks than that)";
+    return;
+  }
   if (st != Status::kOk && st != Status::kNotFound) {
     out->message = "robot " + std::to_string(m.data->id) + ": neighbourhood solve: " + statusName(st);
     return;
@@ -141,6 +173,7 @@ void refresh(Member& m, const TeamRunOptions& options, DdfRobotOutcome* out, int
   if (st != Status::kOk) return;  // no own graph yet
   m.has_map = true;
   out->message.clear();
+  out->exceeded_capacity.clear();
   out->neighborhood_iterations = map.summary().iterations;
   out->neighborhood_cost = double(map.summary().final_cost);
   out->max_constraint_violation = double(map.summary().max_constraint_violation);
@@ -219,6 +252,8 @@ TeamRunResult runDdfTeam(const Scenario& scenario, const TeamRunOptions& options
   int mission_steps = 0;
   for (int r = 0; r < n; ++r) {
     result.robots[r].id = members[r]->data->id;
+    result.robots[r].buffer_bytes = members[r]->buffer.size();
+    result.configs.push_back(members[r]->config);
     mission_steps = std::max(mission_steps, static_cast<int>(members[r]->data->initial.size()));
   }
   const int total_steps = mission_steps + static_cast<int>(std::ceil(options.drain_seconds / options.step_seconds));
@@ -260,8 +295,13 @@ TeamRunResult runDdfTeam(const Scenario& scenario, const TeamRunOptions& options
       for (; fed == Status::kOk && m.next_step <= step; ++m.next_step) fed = feed(m, m.next_step);
       if (fed != Status::kOk) {
         o.status = fed;
-        o.message = "robot " + std::to_string(m.data->id) + ": step " + std::to_string(m.next_step - 1) + ": " +
-                    statusName(fed);
+        if (fed == Status::kCapacityExceeded) {
+          o.exceeded_capacity = m.exceeded.capacity;
+          o.message = "robot " + std::to_string(m.data->id) + ": " + m.exceeded.message;
+        } else {
+          o.message = "robot " + std::to_string(m.data->id) + ": step " + std::to_string(m.next_step - 1) + ": " +
+                      statusName(fed);
+        }
         m.alive = false;  // it cannot go on: off the air for good
         m.failed = true;
         radio.setAlive(r, false);
@@ -318,8 +358,11 @@ TeamRunResult runDdfTeam(const Scenario& scenario, const TeamRunOptions& options
     o.bytes_received = counters.bytes_received;
     o.messages_lost = counters.messages_lost;
     o.messages_dropped = m.robot.protocol().stats().messages_dropped;
-    for (std::uint32_t k = 0; k < m.robot.localMap().numPoses(); ++k) {
-      const geometry::Pose2 p = m.robot.localMap().pose(k).value();
+    o.scratch_high_water = m.robot.scratchHighWater();
+    // A sliding window holds its last poses only: firstPose() onwards.
+    const local::LocalMap& map = m.robot.localMap();
+    for (local::PoseIndex k = map.firstPose(); k < map.nextPoseIndex(); ++k) {
+      const geometry::Pose2 p = map.pose(k).value();
       o.local_poses.push_back(PoseXYT{double(p.x()), double(p.y()), double(p.theta())});
     }
     if (!m.has_map && !m.alive && !m.failed) {

@@ -12,6 +12,7 @@
 #include "ddfsam/factors/robust.hpp"
 #include "ddfsam/neighborhood/neighborhood_map.hpp"
 #include "ddfsam/wire/blob.hpp"
+#include "ddfsam_sim/capacities.hpp"
 #include "ddfsam_sim/scenario.hpp"
 
 namespace ddfsam::sim {
@@ -23,6 +24,8 @@ struct DdfOptions {
   /// library's alignment on shared landmarks.
   bool use_frames_init = false;
   neighborhood::NeighborhoodParams neighborhood;
+  /// Every robot's local capacities (0: sized from the scenario).
+  Capacities capacities;
 };
 
 /// One robot's side of the run. Times are milliseconds of that robot's own computation.
@@ -30,6 +33,8 @@ struct DdfRobotOutcome {
   int id = 0;
   Status status = Status::kOk;
   std::string message;                    ///< what failed, for a person
+  /// Status capacity_exceeded: the Config field the mission exceeded ("max_landmarks", ...).
+  std::string exceeded_capacity;
   double local_ms = 0;                    ///< build the local map + optimize
   double condense_ms = 0;
   double encode_ms = 0;
@@ -59,9 +64,11 @@ struct DdfRobotOutcome {
   };
   std::vector<HeldSlot> slots;            ///< what it held at the end (or at its death)
   std::uint32_t last_sequence = 0;        ///< of its own last published blob
+  std::size_t buffer_bytes = 0;           ///< its ddfsam::Robot's buffer: Robot::requiredBytes(config)
+  std::size_t scratch_high_water = 0;     ///< Robot::scratchHighWater() at the end of the run
   std::vector<LandmarkTruth> landmarks;   ///< its neighbourhood map, in its own frame, by id
   std::vector<FramePose> frames;          ///< the other robots' frames in its map (fused ones)
-  std::vector<PoseXYT> local_poses;       ///< its optimized trajectory, own frame
+  std::vector<PoseXYT> local_poses;       ///< its optimized trajectory, own frame (a window: its last poses)
 };
 
 struct DdfResult {

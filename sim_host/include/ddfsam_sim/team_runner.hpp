@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "ddfsam/robot.hpp"
 #include "ddfsam_sim/ddf_direct.hpp"
 #include "ddfsam_sim/radio.hpp"
 #include "ddfsam_sim/scenario.hpp"
@@ -46,13 +47,16 @@ struct TeamRunOptions {
   int ticks_per_step = 10;
   double drain_seconds = 30.0;
   std::uint64_t announce_interval_us = 2000000;
-  DdfOptions ddf;                 ///< precision, robust kernel, neighbourhood parameters
+  DdfOptions ddf;                 ///< precision, robust kernel, neighbourhood parameters, capacities
 };
 
 struct TeamRunResult {
   Status status = Status::kOk;    ///< kInvalidArgument (with message) for a scenario it cannot run
   std::string message;
   std::vector<DdfRobotOutcome> robots;   ///< in scenario order
+  /// The configuration each Robot was built with, in scenario order (its buffer is
+  /// Robot::requiredBytes of it: robots[r].buffer_bytes).
+  std::vector<RobotConfig> configs;
   std::uint64_t bytes_total = 0;         ///< every byte on the air
   std::uint64_t air_hash = 0;            ///< FNV-1a over every message sent, in order
   std::vector<LinkRecord> links;         ///< linked pairs once per step (robot indices)
@@ -60,6 +64,10 @@ struct TeamRunResult {
 };
 
 /// Runs DDF-SAM over the radio. Needs truth poses for every robot (they place the radio).
+/// Each robot's local capacities are options.ddf.capacities, the omitted ones sized from its
+/// data; the team's landmark capacity is the largest robot's. A robot whose mission exceeds a
+/// capacity stops there (status capacity_exceeded, exceeded_capacity and message naming it) and
+/// the others go on.
 TeamRunResult runDdfTeam(const Scenario& scenario, const TeamRunOptions& options);
 
 /// One robot of the naive baseline over the radio: what it received, and its solve of it.
