@@ -17,6 +17,7 @@ void printUsage() {
       "  import     convert a real dataset to a scenario         (import mrclam|victoria ...)\n"
       "  local      one robot's local SAM on a generated circle (the library's core loop)\n"
       "  blob       condense a robot to the wire format, or inspect a blob (blob encode|inspect)\n"
+      "  footprint  the memory one Robot needs for given capacities, region by region\n"
       "\n"
       "exit codes: 0 success, 1 solver failure, 2 bad input\n");
 }
@@ -36,6 +37,7 @@ int main(int argc, char** argv) {
   if (!std::strcmp(cmd, "import")) return cmdImport(argc, argv);
   if (!std::strcmp(cmd, "local")) return cmdLocal(argc, argv);
   if (!std::strcmp(cmd, "blob")) return cmdBlob(argc, argv);
+  if (!std::strcmp(cmd, "footprint")) return cmdFootprint(argc, argv);
   if (cmd[0] == '-') return cmdDefault(argc, argv);  // options of the default run
   std::fprintf(stderr, "ddfsam_sim: unknown command '%s' (try --help)\n", cmd);
   return 2;

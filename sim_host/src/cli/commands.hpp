@@ -10,5 +10,6 @@ int cmdRun(int argc, char** argv);       // run --scenario DIR --out DIR [--meth
 int cmdImport(int argc, char** argv);    // import mrclam SRC --out DIR | import victoria FILE --robots N --out DIR
 int cmdLocal(int argc, char** argv);     // local: one robot's local SAM demo
 int cmdBlob(int argc, char** argv);      // blob encode ... | blob inspect FILE
+int cmdFootprint(int argc, char** argv); // footprint --slots K --landmarks L (--window W | --poses P) ...
 
 }  // namespace ddfsam::sim::cli

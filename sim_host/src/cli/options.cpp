@@ -89,6 +89,44 @@ void declareRadioOptions(Args& args) {
   args.option("rejoin");
 }
 
+void declareCapacityOptions(Args& args) {
+  for (const char* name : {"window", "poses", "landmarks", "measurements", "measurements-per-pose", "neighborhood-landmarks"})
+    args.option(name);
+}
+
+bool readCapacityOptions(Args& args, bool need_poses, Capacities* out, std::string* error) {
+  for (const char* name : {"window", "poses", "landmarks", "measurements", "measurements-per-pose", "neighborhood-landmarks"})
+    if (args.all(name).size() > 1) {
+      *error = std::string("--") + name + " given more than once";
+      return false;
+    }
+  if (args.has("window") && args.has("poses")) {
+    *error = "give --window W (a sliding window of W poses) or --poses P (a batch map of P poses), not both";
+    return false;
+  }
+  if (need_poses && !args.has("window") && !args.has("poses")) {
+    *error = "needs --window W (a sliding window of W poses) or --poses P (a batch map of P poses)";
+    return false;
+  }
+  // The upper bounds keep every count well inside the library's 32-bit sizes; the library refuses
+  // what it cannot lay out (Robot::footprint).
+  long long window = 0, poses = 0, landmarks = 0, measurements = 0, per_pose = 0, hood = 0;
+  if (!args.integer("window", 2, 10000000, &window) || !args.integer("poses", 1, 10000000, &poses) ||
+      !args.integer("landmarks", 1, 65534, &landmarks) || !args.integer("measurements", 1, 100000000, &measurements) ||
+      !args.integer("measurements-per-pose", 0, 100000000, &per_pose) ||
+      !args.integer("neighborhood-landmarks", 0, 65536, &hood)) {
+    *error = args.error();
+    return false;
+  }
+  out->window = static_cast<std::uint32_t>(window);
+  out->poses = static_cast<std::uint32_t>(poses);
+  out->landmarks = static_cast<std::uint32_t>(landmarks);
+  out->measurements = static_cast<std::uint32_t>(measurements);
+  out->measurements_per_pose = static_cast<std::uint32_t>(per_pose);
+  out->neighborhood_landmarks = static_cast<std::uint32_t>(hood);
+  return true;
+}
+
 bool parsePrecision(const std::string& text, wire::Precision* out) {
   if (text == "f32") *out = wire::Precision::kFloat32;
   else if (text == "f16") *out = wire::Precision::kFloat16;

@@ -6,6 +6,7 @@
 #include "args.hpp"
 #include "ddfsam/factors/robust.hpp"
 #include "ddfsam/wire/blob.hpp"
+#include "ddfsam_sim/capacities.hpp"
 #include "ddfsam_sim/scenario.hpp"
 
 namespace ddfsam::sim::cli {
@@ -22,6 +23,13 @@ bool parseRobust(const std::string& text, factors::RobustKernel* out, std::strin
 /// The team-over-radio options of `run` and the default command: --radio, --share-every,
 /// --slots, --kill (repeatable).
 void declareRadioOptions(Args& args);
+
+/// The planned capacities of `run` and `footprint`: --window W | --poses P, --landmarks L,
+/// --measurements M, --measurements-per-pose N, --neighborhood-landmarks N.
+void declareCapacityOptions(Args& args);
+/// Reads them (absent ones stay 0). False with `*error` for a bad number or both --window and
+/// --poses; `need_poses`: also for neither.
+bool readCapacityOptions(Args& args, bool need_poses, Capacities* out, std::string* error);
 
 /// "f32", "f16" or "q16"; false otherwise.
 bool parsePrecision(const std::string& text, wire::Precision* out);
