@@ -19,7 +19,7 @@ void printUsage() {
       "  blob       condense a robot to the wire format, or inspect a blob (blob encode|inspect)\n"
       "  footprint  the memory one Robot needs for given capacities, region by region\n"
       "\n"
-      "exit codes: 0 success, 1 solver failure, 2 bad input\n");
+      "exit codes: 0 success, 1 solver failure (or a robot stopped by a capacity), 2 bad input\n");
 }
 
 }  // namespace

@@ -1,6 +1,8 @@
 // `ddfsam_sim run` and the default (no command) run: solve a scenario with every requested method,
 // score it against truth, write metrics.json, map_<method>.txt and report.svg, print a summary.
+#include <algorithm>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -16,25 +18,42 @@ namespace ddfsam::sim::cli {
 
 namespace {
 
+// A status column as wide as its longest entry (capacity_exceeded), at least `min` characters.
+template <typename Items, typename StatusOf>
+int statusWidth(int min, const Items& items, StatusOf status_of) {
+  int width = min;
+  for (const auto& item : items) width = std::max(width, static_cast<int>(std::strlen(statusName(status_of(item)))));
+  return width;
+}
+
 void printDdfRobots(const MethodOutcome& o) {
-  std::printf("\n%-6s %-12s %9s %11s %15s %10s %10s %15s\n", "robot", "status", "local_ms", "condense_ms",
+  const int sw = statusWidth(12, o.ddf_robots, [](const DdfRobotOutcome& r) { return r.status; });
+  std::printf("\n%-6s %-*s %9s %11s %15s %10s %10s %15s", "robot", sw, "status", "local_ms", "condense_ms",
               "neighborhood_ms", "blob_bytes", "landmarks", "landmark_err_m");
+  if (o.radio) std::printf(" %12s %18s", "buffer_bytes", "scratch_high_water");
+  std::printf("\n");
   for (std::size_t r = 0; r < o.ddf_robots.size(); ++r) {
     const DdfRobotOutcome& robot = o.ddf_robots[r];
     char err[32] = "n/a";
     if (o.ddf_robot_errors[r].ok) std::snprintf(err, sizeof err, "%.4f", o.ddf_robot_errors[r].mean);
-    std::printf("%-6d %-12s %9.2f %11.2f %15.2f %10zu %10zu %15s\n", robot.id, statusName(robot.status), robot.local_ms,
+    std::printf("%-6d %-*s %9.2f %11.2f %15.2f %10zu %10zu %15s", robot.id, sw, statusName(robot.status), robot.local_ms,
                 robot.condense_ms, robot.neighborhood_ms, robot.blob_bytes, robot.landmarks.size(), err);
+    if (o.radio) std::printf(" %12zu %18zu", robot.buffer_bytes, robot.scratch_high_water);
+    std::printf("\n");
   }
+  // Capacities exceeded, named (a local one stopped that robot; the rest of the team went on).
+  for (const DdfRobotOutcome& robot : o.ddf_robots)
+    if (robot.status == Status::kCapacityExceeded) std::printf("%s\n", robot.message.c_str());
 }
 
 void printSummary(const std::vector<MethodOutcome>& outcomes) {
-  std::printf("\n%-8s %-14s %10s %6s %14s %16s %10s\n", "method", "status", "time_ms", "iters", "final_cost",
+  const int sw = statusWidth(14, outcomes, [](const MethodOutcome& o) { return o.status; });
+  std::printf("\n%-8s %-*s %10s %6s %14s %16s %10s\n", "method", sw, "status", "time_ms", "iters", "final_cost",
               "landmark_err_m", "landmarks");
   for (const MethodOutcome& o : outcomes) {
     char err[32] = "n/a";
     if (o.error_aligned.ok) std::snprintf(err, sizeof err, "%.4f", o.error_aligned.mean);
-    std::printf("%-8s %-14s %10.1f %6u %14.6g %16s %10zu\n", o.name.c_str(), statusName(o.status), o.total_ms,
+    std::printf("%-8s %-*s %10.1f %6u %14.6g %16s %10zu\n", o.name.c_str(), sw, statusName(o.status), o.total_ms,
                 o.iterations, o.final_cost, err, o.landmarks.size());
   }
   for (const MethodOutcome& o : outcomes)
@@ -136,6 +155,7 @@ int cmdRun(int argc, char** argv) {
   args.option("precision");
   args.option("frames");
   declareRadioOptions(args);
+  declareCapacityOptions(args);
   args.option("seed");
   if (!args.parse()) {
     std::fprintf(stderr, "ddfsam_sim run: %s\n", args.error().c_str());
@@ -147,6 +167,8 @@ int cmdRun(int argc, char** argv) {
         "                      [--precision f32|f16|q16] [--frames align|init]\n"
         "                      [--radio range=M,bw=BYTES_PER_S,mtu=BYTES,loss=P,latency=S [--share-every N]\n"
         "                       [--slots K] [--kill R@STEP]... [--rejoin R@STEP]... [--seed N]]\n"
+        "                      [--window W | --poses P] [--landmarks L] [--measurements M]\n"
+        "                      [--measurements-per-pose N] [--neighborhood-landmarks N]\n"
         "  Solves the scenario directory with each method and writes metrics.json, map_<method>.txt\n"
         "  (lines LANDMARK l x y, robot 0's frame), map_ddf_robot<r>.txt (robot r's neighbourhood map,\n"
         "  its own frame) and report.svg under --out. ddf: blobs at --precision (default q16), frames\n"
@@ -155,7 +177,19 @@ int cmdRun(int argc, char** argv) {
         "  missions together (1 s per step) over the simulated radio, condensing and announcing every\n"
         "  --share-every steps (default 10), holding K slots (default: the team), robot R dying at\n"
         "  step STEP (off the air and halted, memory kept) and rejoining at a later one (catching up\n"
-        "  with what its sensors logged meanwhile); --seed sets the radio's loss draws (default 1).\n");
+        "  with what its sensors logged meanwhile); --seed sets the radio's loss draws (default 1).\n"
+        "  Capacities of every ddf robot (each omitted one sized from the scenario: that robot's poses,\n"
+        "  distinct landmarks and measurements, enough for its whole mission):\n"
+        "    --window W | --poses P       a sliding-window local map of W poses, or a batch map of P\n"
+        "    --landmarks L                its local map's landmarks, and the team's (peers' graphs)\n"
+        "    --measurements M             measurements its local map holds\n"
+        "    --measurements-per-pose N    at most N on one pose (default 0: no limit)\n"
+        "    --neighborhood-landmarks N   its neighbourhood map's landmarks; default with --landmarks:\n"
+        "                                 0, the library's K x L; without: the scenario's landmarks\n"
+        "  Over the radio a robot's buffer is then what `ddfsam_sim footprint` prints for the same\n"
+        "  capacities, --slots and mtu (metrics.json: buffer_bytes). A robot whose mission exceeds a\n"
+        "  capacity stops with status capacity_exceeded and a message naming it; the others go on.\n"
+        "  Exit codes: 0 success, 1 a solver failure or a robot stopped, 2 bad input.\n");
     return 0;
   }
   if (!args.has("scenario") || !args.has("out") || !args.positionals().empty()) {
@@ -164,7 +198,7 @@ int cmdRun(int argc, char** argv) {
   }
   RunOptions options;
   std::string error;
-  if (!readMethod(args, &options, &error)) {
+  if (!readMethod(args, &options, &error) || !readCapacityOptions(args, false, &options.capacities, &error)) {
     std::fprintf(stderr, "ddfsam_sim run: %s\n", error.c_str());
     return 2;
   }

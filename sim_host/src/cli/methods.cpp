@@ -87,6 +87,7 @@ MethodOutcome runDdf(const Scenario& scenario, const RunOptions& options) {
   ddf_options.robust = options.robust;
   ddf_options.precision = options.precision;
   ddf_options.use_frames_init = options.ddf_frames_init;
+  ddf_options.capacities = options.capacities;
   DdfResult result;
   MethodOutcome o;
   if (options.radio) {

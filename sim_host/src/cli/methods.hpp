@@ -23,6 +23,7 @@ struct RunOptions {
   bool ddf_frames_init = false;  // --frames init: start ddf frames from frames_init.txt
   bool radio = false;            // --radio given: the team runs over the simulated radio
   TeamRunOptions team;           // --radio, --share-every, --slots, --kill, --seed
+  Capacities capacities;         // ddf robots: --window | --poses, --landmarks, --measurements, ...
 };
 
 /// Naive: one solve of every measurement, or (options.radio) flooded to every robot over the

@@ -45,6 +45,8 @@ void writeDdfRobots(FILE* f, const MethodOutcome& o) {
                  num(robot.neighborhood_ms).c_str(), robot.blob_bytes, robot.landmarks.size(),
                  error.ok ? num(error.mean).c_str() : "null", robot.local_iterations, robot.neighborhood_iterations,
                  num(robot.max_constraint_violation).c_str(), robot.graphs_fused, robot.graphs_unanchored);
+    std::fprintf(f, ", \"message\": %s, \"exceeded_capacity\": %s", quoted(robot.message).c_str(),
+                 robot.exceeded_capacity.empty() ? "null" : quoted(robot.exceeded_capacity).c_str());
     if (o.radio)
       std::fprintf(f,
                    ", \"bytes_sent\": %llu, \"bytes_received\": %llu, \"messages_dropped\": %u, \"messages_lost\": %llu, "
@@ -52,6 +54,8 @@ void writeDdfRobots(FILE* f, const MethodOutcome& o) {
                    static_cast<unsigned long long>(robot.bytes_sent), static_cast<unsigned long long>(robot.bytes_received),
                    robot.messages_dropped, static_cast<unsigned long long>(robot.messages_lost), robot.slots_held,
                    robot.shares, robot.refreshes, robot.killed_at_step, robot.rejoined_at_step);
+    if (o.radio)
+      std::fprintf(f, ", \"buffer_bytes\": %zu, \"scratch_high_water\": %zu", robot.buffer_bytes, robot.scratch_high_water);
     std::fprintf(f, "}");
   }
   std::fprintf(f, "\n    ]");

@@ -38,8 +38,8 @@ struct MethodOutcome {
 
 /// metrics.json: {"scenario", "robots", "<method>": {total_ms, iterations, final_cost,
 /// landmark_error_aligned, status, ...}}; "ddf" adds "robots": [{id, local_ms, condense_ms,
-/// neighborhood_ms, blob_bytes, landmarks, landmark_error_aligned, ...}]. Returns false on an I/O
-/// error.
+/// neighborhood_ms, blob_bytes, landmarks, landmark_error_aligned, message, exceeded_capacity, ...,
+/// with the radio buffer_bytes, scratch_high_water}]. Returns false on an I/O error.
 bool writeMetricsJson(const std::string& path, const std::string& scenario_dir, const Scenario& scenario,
                       const std::vector<MethodOutcome>& outcomes);
 
