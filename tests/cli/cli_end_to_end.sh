@@ -25,8 +25,12 @@ contains() {  # contains DESCRIPTION FILE TEXT
     echo "FAIL: $1: '$3' not in $(basename "$2")"; failures=$((failures + 1))
   fi
 }
+fail() { echo "FAIL: $*"; failures=$((failures + 1)); }
+json_int() {  # json_int KEY FILE [N]: the N-th (default 1st) integer value of "KEY"
+  grep -oE "\"$1\": [0-9]+" "$2" | sed -n "${3:-1}p" | sed 's/.*: //'
+}
 
-for cmd in "" generate run import local blob; do
+for cmd in "" generate run import local blob footprint; do
   check "ddfsam_sim $cmd --help" 0 "${sim[@]}" $cmd --help
 done
 
@@ -71,6 +75,102 @@ check "bad --kill" 2 "${sim[@]}" run --scenario "$work/sc" --out "$work/o" --rad
 check "--kill without --radio" 2 "${sim[@]}" run --scenario "$work/sc" --out "$work/o" --kill 1@20
 check "bad --precision" 2 "${sim[@]}" run --scenario "$work/sc" --out "$work/o" --precision f8
 check "bad --frames" 2 "${sim[@]}" run --scenario "$work/sc" --out "$work/o" --frames guess
+
+# footprint: a Robot's memory for planned capacities, text and JSON, checked against each other.
+check "footprint text" 0 "${sim[@]}" footprint --slots 4 --landmarks 32 --window 100 --measurements 800
+cp "$work/out" "$work/fp.txt"
+for key in local_persistent protocol neighborhood_persistent graphs local_scratch neighborhood_scratch \
+  persistent_bytes scratch_bytes robot_bytes "scalar"; do
+  contains "footprint text" "$work/fp.txt" "$key"
+done
+check "footprint --json" 0 "${sim[@]}" footprint --slots 4 --landmarks 32 --window 100 --measurements 800 --json
+cp "$work/out" "$work/fp.json"
+for key in robot_bytes persistent_bytes scratch_bytes scalar regions local_persistent protocol neighborhood_persistent \
+  graphs local_scratch neighborhood_scratch; do
+  contains "footprint --json" "$work/fp.json" "\"$key\""
+done
+grep -qE '"scalar": "(double|float)"' "$work/fp.json" || fail "footprint --json: scalar is not \"double\" or \"float\""
+robot_bytes=$(json_int robot_bytes "$work/fp.json")
+if [[ "$robot_bytes" =~ ^[1-9][0-9]*$ ]]; then
+  # robot_bytes = persistent + scratch; persistent holds its four regions, scratch the larger phase.
+  p=$(json_int persistent_bytes "$work/fp.json") s=$(json_int scratch_bytes "$work/fp.json")
+  lp=$(json_int local_persistent "$work/fp.json") pr=$(json_int protocol "$work/fp.json")
+  np=$(json_int neighborhood_persistent "$work/fp.json") gr=$(json_int graphs "$work/fp.json")
+  ls=$(json_int local_scratch "$work/fp.json") ns=$(json_int neighborhood_scratch "$work/fp.json")
+  [ "$robot_bytes" -eq $((p + s)) ] || fail "footprint: robot_bytes $robot_bytes != persistent $p + scratch $s"
+  [ "$p" -ge $((lp + pr + np + gr)) ] || fail "footprint: persistent_bytes $p < its regions' sum"
+  [ "$s" -ge "$ls" ] && [ "$s" -ge "$ns" ] || fail "footprint: scratch_bytes $s < a phase's scratch"
+  grep -qE "^robot_bytes +$robot_bytes " "$work/fp.txt" || fail "footprint: the text's robot_bytes is not the JSON's $robot_bytes"
+else
+  fail "footprint --json: robot_bytes '$robot_bytes' is not a positive integer"
+fi
+check "footprint, batch map, defaults" 0 "${sim[@]}" footprint --slots 2 --landmarks 16 --poses 50
+# 10 measurements per pose by default, and more measurements cost more.
+"${sim[@]}" footprint --slots 2 --landmarks 16 --poses 50 --json >"$work/fp_default.json"
+"${sim[@]}" footprint --slots 2 --landmarks 16 --poses 50 --measurements 500 --json >"$work/fp_500.json"
+"${sim[@]}" footprint --slots 2 --landmarks 16 --poses 50 --measurements 900 --json >"$work/fp_900.json"
+[ "$(json_int robot_bytes "$work/fp_default.json")" = "$(json_int robot_bytes "$work/fp_500.json")" ] ||
+  fail "footprint: the default --measurements is not 10 per pose"
+[ "$(json_int robot_bytes "$work/fp_900.json")" -gt "$(json_int robot_bytes "$work/fp_500.json")" ] ||
+  fail "footprint: 900 measurements do not cost more than 500"
+check "footprint: both --window and --poses" 2 "${sim[@]}" footprint --slots 4 --landmarks 32 --window 100 --poses 100
+contains "footprint both message" "$work/err" "not both"
+check "footprint: neither --window nor --poses" 2 "${sim[@]}" footprint --slots 4 --landmarks 32
+contains "footprint neither message" "$work/err" "--window W"
+check "footprint: negative --window" 2 "${sim[@]}" footprint --slots 4 --landmarks 32 --window -5
+contains "footprint negative message" "$work/err" "--window expects"
+check "footprint: non-numeric --landmarks" 2 "${sim[@]}" footprint --slots 4 --landmarks many --window 100
+contains "footprint non-numeric message" "$work/err" "--landmarks expects"
+check "footprint: negative --measurements" 2 "${sim[@]}" footprint --slots 4 --landmarks 32 --poses 10 --measurements -1
+contains "footprint negative measurements message" "$work/err" "--measurements expects"
+check "footprint: no --slots" 2 "${sim[@]}" footprint --landmarks 32 --window 100
+contains "footprint no slots message" "$work/err" "--slots"
+check "footprint: bad --precision" 2 "${sim[@]}" footprint --slots 4 --landmarks 32 --window 100 --precision f8
+check "footprint: unknown option" 2 "${sim[@]}" footprint --slots 4 --landmarks 32 --window 100 --bogus
+check "footprint: refused by the library" 2 "${sim[@]}" footprint --slots 4 --landmarks 9000 --window 100
+contains "footprint refused message" "$work/err" "refuses"
+[ -s "$work/out" ] && fail "footprint: a refused configuration printed a footprint"
+
+# The same capacities in a run over the radio: every robot's buffer is footprint's robot_bytes, its
+# scratch peak within the planned scratch.
+check "run ddf over the radio with planned capacities" 0 "${sim[@]}" run --scenario "$work/sc" --out "$work/cap" \
+  --method ddf --radio range=40,mtu=200 --window 10 --landmarks 30 --measurements 150
+check "footprint for the run's capacities" 0 "${sim[@]}" footprint --slots 2 --landmarks 30 --window 10 \
+  --measurements 150 --mtu 200 --json
+planned=$(json_int robot_bytes "$work/out")
+planned_scratch=$(json_int scratch_bytes "$work/out")
+for r in 1 2; do
+  got=$(json_int buffer_bytes "$work/cap/metrics.json" $r)
+  [ "$got" = "$planned" ] || fail "robot $((r - 1)): metrics buffer_bytes '$got' != footprint robot_bytes '$planned'"
+  peak=$(json_int scratch_high_water "$work/cap/metrics.json" $r)
+  [[ "$peak" =~ ^[1-9][0-9]*$ ]] && [ "$peak" -le "$planned_scratch" ] ||
+    fail "robot $((r - 1)): scratch_high_water '$peak' not in (0, $planned_scratch]"
+done
+check "run: both --window and --poses" 2 "${sim[@]}" run --scenario "$work/sc" --out "$work/o" --window 10 --poses 10
+check "run: bad --landmarks" 2 "${sim[@]}" run --scenario "$work/sc" --out "$work/o" --landmarks 0
+
+# Fewer landmarks than a robot sees: that robot stops with the capacity named, the other goes on;
+# the run exits 1 (a robot failed) after writing everything.
+count0=$(grep '^BR' "$work/sc/robot_0.g2o" | awk '{print $3}' | sort -u | wc -l)
+count1=$(grep '^BR' "$work/sc/robot_1.g2o" | awk '{print $3}' | sort -u | wc -l)
+if [ "$count0" -ge "$count1" ]; then victim=0 other=1 L=$((count0 - 1)); else victim=1 other=0 L=$((count1 - 1)); fi
+if [ "$L" -ge "$(( victim == 0 ? count1 : count0 ))" ]; then
+  for mode in direct radio; do
+    extra=(); [ $mode = radio ] && extra=(--radio range=40)
+    check "run ($mode) with --landmarks $L below robot $victim's landmarks" 1 "${sim[@]}" run --scenario "$work/sc" \
+      --out "$work/lm_$mode" --method ddf --landmarks $L "${extra[@]}"
+    contains "capacity named in the output ($mode)" "$work/out" "robot $victim: capacity exceeded: max_landmarks = $L (landmark $((L + 1)) of this robot at step"
+    grep "\"id\": $victim," "$work/lm_$mode/metrics.json" >"$work/victim.json"
+    contains "metrics: the stopped robot ($mode)" "$work/victim.json" '"status": "capacity_exceeded"'
+    contains "metrics: the stopped robot ($mode)" "$work/victim.json" '"exceeded_capacity": "max_landmarks"'
+    contains "metrics: the stopped robot ($mode)" "$work/victim.json" "capacity exceeded: max_landmarks = $L"
+    grep "\"id\": $other," "$work/lm_$mode/metrics.json" >"$work/other.json"
+    contains "metrics: the other robot goes on ($mode)" "$work/other.json" '"status": "ok"'
+    grep -q "out_of_memory" "$work/lm_$mode/metrics.json" && fail "run ($mode): out_of_memory in metrics.json"
+  done
+else
+  fail "the scenario's robots see the same number of landmarks: no --landmarks stops just one"
+fi
 
 # Blobs: encode each precision, inspect them; a damaged or foreign file is rejected with exit 2.
 for p in f32 f16 q16; do
