@@ -146,7 +146,17 @@ void neighborhoodSide(const Scenario& scenario, std::size_t self, const std::vec
   out->max_constraint_violation = double(summary.max_constraint_violation);
   out->graphs_fused = summary.graphs_fused;
   out->graphs_unanchored = summary.graphs_unanchored;
-  if (st != Status::kOk) {
+  if (st == Status::kCapacityExceeded) {
+    // Every graph fits max_graphs and max_graph_landmarks (checked as it was added): what
+    // overflowed is the table of distinct landmarks.
+    const std::uint64_t capacity =
+        config.max_landmarks != 0 ? config.max_landmarks : std::uint64_t(config.max_graphs) * config.max_graph_landmarks;
+    out->status = st;
+    out->exceeded_capacity = "neighborhood_max_landmarks";
+    out->message = "robot " + std::to_string(self_id) + ": capacity exceeded: neighborhood_max_landmarks = " +
+                   std::to_string(capacity) + " (the " + std::to_string(map.numGraphs()) +
+                   " graphs fused have more distinct landmarks than that)";
+  } else if (st != Status::kOk) {
     out->status = st;
     out->message = "robot " + std::to_string(self_id) + ": neighbourhood solve: " + statusName(st);
   }

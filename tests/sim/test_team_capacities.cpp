@@ -11,6 +11,7 @@
 
 #include "ddfsam/robot.hpp"
 #include "ddfsam_sim/capacities.hpp"
+#include "ddfsam_sim/ddf_direct.hpp"
 #include "ddfsam_sim/scenario.hpp"
 #include "ddfsam_sim/team_runner.hpp"
 
@@ -208,4 +209,24 @@ TEST_CASE("Team capacities: a batch map of fewer poses, or fewer measurements, t
   CHECK(run.robots[0].message == "robot " + std::to_string(first.id) + ": capacity exceeded: max_measurements = 100 (measurement 101 of this robot at step " +
                                      std::to_string(step) + ")");
   CHECK(run.robots[0].status != Status::kOutOfMemory);
+}
+
+TEST_CASE("Team capacities: a neighbourhood map too small for the graphs names neighborhood_max_landmarks",
+          "[sim][team][capacities]") {
+  const Scenario scenario = smallTeam(2, 30, 3);
+  std::set<int> own;
+  for (const BearingRangeMeasurement& m : scenario.robots[0].measurements) own.insert(m.landmark);
+  DdfOptions direct;
+  direct.capacities.neighborhood_landmarks = static_cast<std::uint32_t>(own.size() - 1);  // not even its own graph
+  const DdfResult d = runDdfDirect(scenario, direct);
+  TeamRunOptions options = fastRadio();
+  options.ddf.capacities.neighborhood_landmarks = direct.capacities.neighborhood_landmarks;
+  const TeamRunResult t = runDdfTeam(scenario, options);
+  for (const DdfRobotOutcome* robot : {&d.robots[0], &t.robots[0]}) {
+    CHECK(robot->status == Status::kCapacityExceeded);
+    CHECK(robot->exceeded_capacity == "neighborhood_max_landmarks");
+    CHECK(robot->message.find("capacity exceeded: neighborhood_max_landmarks = " + std::to_string(own.size() - 1)) !=
+          std::string::npos);
+  }
+  CHECK(t.robots[0].shares == 3);  // the robot is not stopped: it goes on sharing its local map
 }
