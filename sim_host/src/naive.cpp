@@ -245,7 +245,7 @@ NaiveResult solveNaive(const Scenario& scenario, const NaiveOptions& options) {
   std::uint32_t total_dim = 0;
   for (std::uint8_t d : problem.dims) total_dim += d;
   std::vector<unsigned char> fixed(linear::LinearSystem::requiredBytes(cap) + 2 * sizeof(std::uint32_t) * nv +
-                                   linear::MinimumDegree::requiredBytes(nv) +
+                                   linear::MinimumDegree::requiredBytes(cap) +
                                    nonlinear::LmWorkspace::requiredBytes(total_dim) + 1024);
   Arena arena(fixed.data(), fixed.size());
   linear::LinearSystem system;
@@ -254,7 +254,7 @@ NaiveResult solveNaive(const Scenario& scenario, const NaiveOptions& options) {
   nonlinear::LmWorkspace ws;
   Status st = system.init(arena, cap);
   if (st == Status::kOk) st = ordering.init(arena, nv);
-  if (st == Status::kOk) st = md.init(arena, nv);
+  if (st == Status::kOk) st = md.init(arena, cap);
   if (st == Status::kOk) st = ws.init(arena, total_dim);
   if (st == Status::kOk) st = system.setVariables(Span<const std::uint8_t>(problem.dims.data(), nv));
   problem.system = &system;

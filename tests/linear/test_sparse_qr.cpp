@@ -156,18 +156,25 @@ double relErr(const VectorXd& x, const VectorXd& ref) {
 // ---------------------------------------------------------------------------------------------
 // Library objects on heap-backed arenas.
 
+// A capacity that holds `p` exactly.
+LinearSystemCapacity capacityOf(const ProblemSpec& p) {
+  LinearSystemCapacity cap;
+  cap.max_variables = static_cast<std::uint32_t>(p.dims.size());
+  cap.max_factors = static_cast<std::uint32_t>(p.factors.size());
+  for (const FactorSpec& f : p.factors) {
+    cap.max_keys += static_cast<std::uint32_t>(f.keys.size());
+    cap.max_scalars += static_cast<std::size_t>(f.rows) * (p.cols(f) + 1);
+  }
+  return cap;
+}
+
 struct System {
   std::vector<unsigned char> buffer;
   LinearSystem system;
+  LinearSystemCapacity cap;
 
   Status build(const ProblemSpec& p) {
-    LinearSystemCapacity cap;
-    cap.max_variables = static_cast<std::uint32_t>(p.dims.size());
-    cap.max_factors = static_cast<std::uint32_t>(p.factors.size());
-    for (const FactorSpec& f : p.factors) {
-      cap.max_keys += static_cast<std::uint32_t>(f.keys.size());
-      cap.max_scalars += static_cast<std::size_t>(f.rows) * (p.cols(f) + 1);
-    }
+    cap = capacityOf(p);
     buffer.assign(LinearSystem::requiredBytes(cap), 0);
     Arena arena(buffer.data(), buffer.size());
     DDF_TRY(system.init(arena, cap));
@@ -208,16 +215,32 @@ struct Solver {
   Status initDenseBound(const ProblemSpec& p) { return init(p, denseFillBytes(p.totalDim(), p.maxRows())); }
 };
 
+// An Ordering and a MinimumDegree for systems within `cap`, the MinimumDegree in a buffer of
+// exactly its requiredBytes, filled with garbage (it must never rely on zeros).
 struct Orderer {
-  std::vector<unsigned char> buffer;
+  std::vector<unsigned char> ordering_buffer;
+  std::vector<unsigned char> md_buffer;
   Ordering ordering;
   MinimumDegree md;
 
-  explicit Orderer(std::uint32_t max_variables) {
-    buffer.assign(MinimumDegree::requiredBytes(max_variables) + 2 * sizeof(VarIndex) * max_variables + 64, 0);
-    Arena arena(buffer.data(), buffer.size());
-    REQUIRE(ordering.init(arena, max_variables) == Status::kOk);
-    REQUIRE(md.init(arena, max_variables) == Status::kOk);
+  explicit Orderer(const LinearSystemCapacity& cap) {
+    ordering_buffer.assign(2 * sizeof(VarIndex) * cap.max_variables + 64, 0);
+    Arena ordering_arena(ordering_buffer.data(), ordering_buffer.size());
+    REQUIRE(ordering.init(ordering_arena, cap.max_variables) == Status::kOk);
+    const std::size_t bytes = MinimumDegree::requiredBytes(cap);
+    REQUIRE(bytes > 0);
+    md_buffer.assign(bytes, 0xA5);
+    Arena md_arena(md_buffer.data(), md_buffer.size());
+    REQUIRE(md.init(md_arena, cap) == Status::kOk);
+  }
+  /// Sized for the system exactly.
+  explicit Orderer(const System& sys) : Orderer(sys.cap) {}
+  /// For the Ordering alone: a MinimumDegree for `max_variables` variables and no factors.
+  explicit Orderer(std::uint32_t max_variables) : Orderer(variablesOnly(max_variables)) {}
+  static LinearSystemCapacity variablesOnly(std::uint32_t max_variables) {
+    LinearSystemCapacity cap;
+    cap.max_variables = max_variables;
+    return cap;
   }
   Status set(const std::vector<VarIndex>& order) {
     return ordering.set(Span<const VarIndex>(order.data(), order.size()));
@@ -377,7 +400,7 @@ TEST_CASE("SparseQr solves random sparse least squares like dense QR for every o
     const double min_cost = (dense.A * x_ref - dense.b).squaredNorm();
     for (OrderKind kind : kAllOrders) {
       INFO(size[0] << " variables, " << p.factors.size() << " factors, ordering: " << name(kind));
-      Orderer orderer(size[0]);
+      Orderer orderer(sys);
       const std::vector<std::uint8_t> flags = makeOrdering(kind, p, sys.system, orderer, rng);
       if (!flags.empty()) checkLastGroup(orderer.ordering, flags);
       Solver solver;
@@ -400,7 +423,7 @@ TEST_CASE("SparseQr: a square system is solved exactly with zero residual", "[li
   System sys;
   REQUIRE(sys.build(p) == Status::kOk);
   const Dense dense = assembleDense(p);
-  Orderer orderer(12);
+  Orderer orderer(sys);
   REQUIRE(orderer.md.compute(sys.system, {}, &orderer.ordering) == Status::kOk);
   Solver solver;
   REQUIRE(solver.initDenseBound(p) == Status::kOk);
@@ -436,7 +459,7 @@ TEST_CASE("SparseQr with damping equals the dense solve of the stacked system A 
     for (std::uint32_t i = 0; i < n; ++i) dmp[i] = static_cast<Scalar>(damping(i));
     for (OrderKind kind : kAllOrders) {
       INFO(size[0] << " variables, ordering: " << name(kind));
-      Orderer orderer(size[0]);
+      Orderer orderer(sys);
       makeOrdering(kind, p, sys.system, orderer, rng);
       Solver solver;
       REQUIRE(solver.initDenseBound(p) == Status::kOk);
@@ -478,7 +501,7 @@ TEST_CASE("SparseQr: damping determines variables the factors leave free", "[lin
   std::vector<Scalar> dmp(n, Scalar(0.5));
   for (OrderKind kind : {OrderKind::kNatural, OrderKind::kReversed, OrderKind::kMinimumDegree}) {
     INFO("ordering: " << name(kind));
-    Orderer orderer(4);
+    Orderer orderer(sys);
     makeOrdering(kind, p, sys.system, orderer, rng);
     Solver solver;
     REQUIRE(solver.initDenseBound(p) == Status::kOk);
@@ -535,7 +558,7 @@ TEST_CASE("SparseQr: the last group's conditionals give the Schur complement of 
     for (int variant = 0; variant < 2; ++variant) {
       INFO(nv << " variables, " << idx_l.size() << " last-group unknowns, "
               << (variant == 0 ? "minimum degree with last group" : "explicit: unflagged in order, then flagged reversed"));
-      Orderer orderer(nv);
+      Orderer orderer(sys);
       if (variant == 0) {
         REQUIRE(orderer.md.compute(sys.system, Span<const std::uint8_t>(c.flags.data(), c.flags.size()), &orderer.ordering) == Status::kOk);
         REQUIRE(isPermutation(orderer.ordering, nv));
@@ -581,7 +604,7 @@ TEST_CASE("SparseQr: undetermined variables give kSingular and never crash", "[l
     REQUIRE(sys.build(p) == Status::kOk);
     for (OrderKind kind : {OrderKind::kNatural, OrderKind::kReversed, OrderKind::kRandom, OrderKind::kMinimumDegree}) {
       INFO(what << ", ordering: " << name(kind));
-      Orderer orderer(static_cast<std::uint32_t>(p.dims.size()));
+      Orderer orderer(sys);
       makeOrdering(kind, p, sys.system, orderer, rng);
       Solver solver;
       REQUIRE(solver.initDenseBound(p) == Status::kOk);
@@ -636,7 +659,7 @@ TEST_CASE("SparseQr: rank deficiency that only shows after elimination is kSingu
     REQUIRE(sys.build(p) == Status::kOk);
     for (OrderKind kind : {OrderKind::kNatural, OrderKind::kReversed}) {
       INFO("trial " << trial << ", ordering: " << name(kind));
-      Orderer orderer(2);
+      Orderer orderer(sys);
       makeOrdering(kind, p, sys.system, orderer, rng);
       Solver solver;
       REQUIRE(solver.initDenseBound(p) == Status::kOk);
@@ -680,7 +703,7 @@ TEST_CASE("SparseQr: workspace exhaustion is kOutOfMemory and the high-water mar
   const std::uint32_t n = p.totalDim();
   for (OrderKind kind : {OrderKind::kNatural, OrderKind::kMinimumDegree}) {
     INFO("ordering: " << name(kind));
-    Orderer orderer(30);
+    Orderer orderer(sys);
     makeOrdering(kind, p, sys.system, orderer, rng);
 
     {  // a tiny workspace
@@ -785,7 +808,7 @@ TEST_CASE("SparseQr: a dense-fill workspace holds any ordering damped or not", "
     for (OrderKind kind : kAllOrders) {
       for (int damped = 0; damped < 2; ++damped) {
         INFO("trial " << trial << ", ordering " << name(kind) << (damped ? ", damped" : ""));
-        Orderer orderer(14);
+        Orderer orderer(sys);
         makeOrdering(kind, p, sys.system, orderer, rng);
         Solver solver;
         REQUIRE(solver.initDenseBound(p) == Status::kOk);
@@ -833,7 +856,7 @@ TEST_CASE("SparseQr: more variables or factors than its capacity is kCapacityExc
     CHECK(small.ordering.setNatural(6) == Status::kCapacityExceeded);
     const std::vector<VarIndex> six = {0, 1, 2, 3, 4, 5};
     CHECK(small.set(six) == Status::kCapacityExceeded);
-    Orderer ok(6);
+    Orderer ok(sys);
     const std::vector<std::uint8_t> wrong_size_flags = {1, 0, 1};
     CHECK(ok.md.compute(sys.system, Span<const std::uint8_t>(wrong_size_flags.data(), 3), &ok.ordering) ==
           Status::kInvalidArgument);
@@ -888,7 +911,7 @@ TEST_CASE("MinimumDegree: a permutation with the flagged group last for random f
     REQUIRE(sys.build(p) == Status::kOk);
     std::vector<std::uint8_t> flags(nv);
     for (auto& f : flags) f = static_cast<std::uint8_t>(rng() % 2 ? 0 : 1 + rng() % 255);
-    Orderer o(nv);
+    Orderer o(sys);
     REQUIRE(o.md.compute(sys.system, Span<const std::uint8_t>(flags.data(), flags.size()), &o.ordering) == Status::kOk);
     CHECK(isPermutation(o.ordering, nv));
     checkLastGroup(o.ordering, flags);
@@ -904,7 +927,7 @@ TEST_CASE("MinimumDegree: a permutation with the flagged group last for random f
     for (VarIndex v = 1; v < 10; ++v) p.addFactor({v - 1, v}, 2, r);
     System sys;
     REQUIRE(sys.build(p) == Status::kOk);
-    Orderer o(10);
+    Orderer o(sys);
     REQUIRE(o.md.compute(sys.system, {}, &o.ordering) == Status::kOk);
     CHECK((o.ordering.at(0) == 0 || o.ordering.at(0) == 9));
     // With no fill every conditional has at most 2 neighbours' worth of separator.
@@ -958,7 +981,7 @@ std::vector<VarIndex> referenceMinimumDegree(const ProblemSpec& p, const std::ve
 TEST_CASE("MinimumDegree equals a plain recount-everything minimum degree", "[linear][ordering]") {
   std::mt19937 rng(606);
   for (int trial = 0; trial < 40; ++trial) {
-    const std::uint32_t nv = 1 + static_cast<std::uint32_t>(rng() % 150);  // past 64 and 128: several words
+    const std::uint32_t nv = 1 + static_cast<std::uint32_t>(rng() % 150);
     const ProblemSpec p = trial % 2 ? randomProblem(rng, nv, nv) : slamProblem(rng, 1 + nv / 3, 1 + nv / 4);
     const std::uint32_t vars = static_cast<std::uint32_t>(p.dims.size());
     System sys;
@@ -966,7 +989,7 @@ TEST_CASE("MinimumDegree equals a plain recount-everything minimum degree", "[li
     std::vector<std::uint8_t> flags;
     if (trial % 3 == 0)
       for (std::uint32_t v = 0; v < vars; ++v) flags.push_back(static_cast<std::uint8_t>(rng() % 4 == 0));
-    Orderer o(vars);
+    Orderer o(sys);
     REQUIRE(o.md.compute(sys.system, Span<const std::uint8_t>(flags.data(), flags.size()), &o.ordering) == Status::kOk);
     const std::vector<VarIndex> ref = referenceMinimumDegree(p, flags);
     std::vector<VarIndex> got;
@@ -1094,7 +1117,7 @@ TEST_CASE("SparseQr: scaling the whole system changes neither the solution nor t
     REQUIRE(sys.build(p) == Status::kOk);
     for (OrderKind kind : {OrderKind::kNatural, OrderKind::kMinimumDegree}) {
       INFO("scale " << s << ", ordering: " << name(kind));
-      Orderer orderer(8);
+      Orderer orderer(sys);
       makeOrdering(kind, p, sys.system, orderer, rng);
       Solver solver;
       REQUIRE(solver.initDenseBound(p) == Status::kOk);
@@ -1115,7 +1138,7 @@ TEST_CASE("SparseQr solveNormal applies the dense inverse of A^T A for every ord
     const MatrixXd inverse = (dense.A.transpose() * dense.A).inverse();
     for (OrderKind kind : kAllOrders) {
       INFO(size << " variables, ordering: " << name(kind));
-      Orderer orderer(size);
+      Orderer orderer(sys);
       (void)makeOrdering(kind, p, sys.system, orderer, rng);
       Solver solver;
       REQUIRE(solver.initDenseBound(p) == Status::kOk);

@@ -206,7 +206,7 @@ Status LocalMap::layOutScratch(Arena& arena, const Config& config) {
   if (scalars > static_cast<std::size_t>(-1) / sizeof(Scalar)) return Status::kInvalidArgument;
   DDF_TRY(system_.init(arena, sys_cap));
   DDF_TRY(ordering_.init(arena, nv));
-  DDF_TRY(minimum_degree_.init(arena, nv));
+  DDF_TRY(minimum_degree_.init(arena, sys_cap));
   DDF_TRY(lm_workspace_.init(arena, totalDim(config)));
   if (config.sliding_window) {
     const std::uint32_t pl = priorLandmarks(config);

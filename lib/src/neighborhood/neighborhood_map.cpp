@@ -222,7 +222,7 @@ Status NeighborhoodMap::layOutScratch(Arena& arena, const NeighborhoodConfig& co
   order_scratch_ = arena.allocate<linear::VarIndex>(k + l);
   DDF_TRY(system_.init(arena, systemCapacity(config)));
   DDF_TRY(ordering_.init(arena, k + l));
-  DDF_TRY(minimum_degree_.init(arena, k + l));
+  DDF_TRY(minimum_degree_.init(arena, systemCapacity(config)));
   DDF_TRY(lm_workspace_.init(arena, maxTotalDim(config)));
   covariance_scratch_ = arena.allocate<Scalar>(maxTotalDim(config));
   const std::uint64_t bound = config.solver_workspace_bytes != 0 ? config.solver_workspace_bytes
