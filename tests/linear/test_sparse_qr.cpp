@@ -999,6 +999,316 @@ TEST_CASE("MinimumDegree equals a plain recount-everything minimum degree", "[li
   }
 }
 
+namespace {
+
+std::vector<VarIndex> orderOf(const Ordering& o) {
+  std::vector<VarIndex> order;
+  for (std::uint32_t i = 0; i < o.size(); ++i) order.push_back(o.at(i));
+  return order;
+}
+
+// Orders `p` with a MinimumDegree sized exactly for it (a buffer of exactly requiredBytes) and
+// checks the order against the reference. Returns how often the element pool was compacted.
+std::uint32_t checkAgainstReference(const ProblemSpec& p, const std::vector<std::uint8_t>& flags) {
+  System sys;
+  REQUIRE(sys.build(p) == Status::kOk);
+  Orderer o(sys);
+  REQUIRE(o.md.compute(sys.system, Span<const std::uint8_t>(flags.data(), flags.size()), &o.ordering) == Status::kOk);
+  REQUIRE(isPermutation(o.ordering, static_cast<std::uint32_t>(p.dims.size())));
+  CHECK(orderOf(o.ordering) == referenceMinimumDegree(p, flags));
+  return o.md.collections();
+}
+
+// A SLAM window: a pose chain with landmarks (slamProblem) and a dense prior on the first pose and
+// the first `prior_landmarks` landmarks, as the sliding window's marginalization leaves it.
+ProblemSpec slamWithPrior(std::mt19937& rng, std::uint32_t poses, std::uint32_t landmarks, std::uint32_t prior_landmarks) {
+  ProblemSpec p = slamProblem(rng, poses, landmarks);
+  std::vector<VarIndex> keys = {0};
+  for (std::uint32_t j = 0; j < prior_landmarks && j < landmarks; ++j) keys.push_back(poses + j);
+  std::shuffle(keys.begin(), keys.end(), rng);
+  p.addFactor(keys, 1, rng);
+  return p;
+}
+
+std::vector<std::uint8_t> randomFlags(std::mt19937& rng, std::size_t n, int one_in) {
+  std::vector<std::uint8_t> flags(n);
+  for (auto& f : flags) f = rng() % one_in == 0 ? static_cast<std::uint8_t>(1 + rng() % 255) : 0;
+  return flags;
+}
+
+}  // namespace
+
+TEST_CASE("MinimumDegree equals the recount on SLAM shapes, dense priors, duplicates, isolated variables and groups",
+          "[linear][ordering]") {
+  std::mt19937 rng(2024);
+  SECTION("pose chains with landmarks and a dense prior, free and landmarks last") {
+    for (int trial = 0; trial < 12; ++trial) {
+      const std::uint32_t poses = 2 + static_cast<std::uint32_t>(rng() % 60);
+      const std::uint32_t landmarks = 1 + static_cast<std::uint32_t>(rng() % 40);
+      const ProblemSpec p = slamWithPrior(rng, poses, landmarks, 1 + static_cast<std::uint32_t>(rng() % landmarks));
+      INFO("trial " << trial << ": " << poses << " poses, " << landmarks << " landmarks");
+      checkAgainstReference(p, {});
+      std::vector<std::uint8_t> landmarks_last(p.dims.size(), 0);
+      for (std::uint32_t j = 0; j < landmarks; ++j) landmarks_last[poses + j] = 1;
+      checkAgainstReference(p, landmarks_last);
+      checkAgainstReference(p, randomFlags(rng, p.dims.size(), 3));
+    }
+  }
+  SECTION("a prior over every variable") {
+    for (std::uint32_t n : {1u, 2u, 3u, 40u, 130u}) {
+      ProblemSpec p = slamProblem(rng, n, 0);
+      std::vector<VarIndex> all(n);
+      std::iota(all.begin(), all.end(), 0u);
+      std::shuffle(all.begin(), all.end(), rng);
+      p.addFactor(all, 1, rng);
+      INFO(n << " variables");
+      checkAgainstReference(p, {});
+      checkAgainstReference(p, randomFlags(rng, n, 2));
+    }
+  }
+  SECTION("the same key sets in several factors, in any key order") {
+    for (int trial = 0; trial < 10; ++trial) {
+      ProblemSpec p = randomProblem(rng, 2 + static_cast<std::uint32_t>(rng() % 80), 40, trial % 2 == 0);
+      const std::size_t originals = p.factors.size();
+      for (std::size_t f = 0; f < originals; ++f) {
+        if (rng() % 2 != 0) continue;
+        std::vector<VarIndex> keys = p.factors[f].keys;
+        std::shuffle(keys.begin(), keys.end(), rng);
+        p.addFactor(keys, 1, rng);
+      }
+      INFO("trial " << trial << ", " << p.dims.size() << " variables");
+      checkAgainstReference(p, {});
+      checkAgainstReference(p, randomFlags(rng, p.dims.size(), 4));
+    }
+  }
+  SECTION("variables in no factor, a system with no factor, a single variable") {
+    for (int trial = 0; trial < 10; ++trial) {
+      ProblemSpec p = randomProblem(rng, 1 + static_cast<std::uint32_t>(rng() % 60), static_cast<std::uint32_t>(rng() % 30),
+                                    /*unary=*/false);
+      for (int extra = 0; extra < 3; ++extra) p.dims.push_back(static_cast<std::uint8_t>(1 + rng() % 3));
+      INFO("trial " << trial << ", " << p.dims.size() << " variables, " << p.factors.size() << " factors");
+      checkAgainstReference(p, {});
+      checkAgainstReference(p, randomFlags(rng, p.dims.size(), 3));
+    }
+    ProblemSpec none;
+    none.dims = {3, 1, 2, 2};
+    checkAgainstReference(none, {});
+    checkAgainstReference(none, {0, 1, 0, 1});
+    ProblemSpec single;
+    single.dims = {3};
+    checkAgainstReference(single, {});
+    checkAgainstReference(single, {1});
+    single.addFactor({0}, 3, rng);
+    checkAgainstReference(single, {});
+    checkAgainstReference(single, {1});
+    ProblemSpec empty;
+    checkAgainstReference(empty, {});
+  }
+  SECTION("large cliques and ties: equal dimensions, a ring, everything flagged or nothing") {
+    for (int trial = 0; trial < 10; ++trial) {
+      const std::uint32_t n = 2 + static_cast<std::uint32_t>(rng() % 100);
+      ProblemSpec p;
+      p.dims.assign(n, static_cast<std::uint8_t>(1 + trial % 3));
+      for (VarIndex v = 0; v < n; ++v) p.addFactor({v, (v + 1) % n == v ? v : (v + 1) % n}, 1, rng);
+      for (int c = 0; c < 3; ++c) {
+        std::vector<VarIndex> keys;
+        const std::uint32_t k = 1 + static_cast<std::uint32_t>(rng() % std::min<std::uint32_t>(n, 16));
+        while (keys.size() < k) {
+          const VarIndex v = static_cast<VarIndex>(rng() % n);
+          if (std::find(keys.begin(), keys.end(), v) == keys.end()) keys.push_back(v);
+        }
+        p.addFactor(keys, 1, rng);
+      }
+      INFO("trial " << trial << ", " << n << " variables");
+      checkAgainstReference(p, {});
+      checkAgainstReference(p, std::vector<std::uint8_t>(n, 1));
+      checkAgainstReference(p, std::vector<std::uint8_t>(n, 0));
+    }
+  }
+  SECTION("random problems, many") {
+    for (int trial = 0; trial < 60; ++trial) {
+      const std::uint32_t nv = 1 + static_cast<std::uint32_t>(rng() % 200);
+      const ProblemSpec p = randomProblem(rng, nv, static_cast<std::uint32_t>(rng() % (2 * nv + 1)), trial % 3 != 0);
+      INFO("trial " << trial << ", " << nv << " variables");
+      checkAgainstReference(p, trial % 2 ? std::vector<std::uint8_t>() : randomFlags(rng, nv, 5));
+    }
+  }
+}
+
+TEST_CASE("MinimumDegree: the element pool is compacted, never exhausted, at the exact capacity", "[linear][ordering]") {
+  // A star (every leaf joined to the centre) with the leaves flagged: the centre goes first and
+  // its elimination writes a clique of all the leaves while the star's own factors are still in the
+  // pool, the most the pool ever has to hold (max_keys + max_variables - 1). Then each leaf's
+  // elimination writes the clique again less one leaf: the pool is compacted every few leaves.
+  std::mt19937 rng(77);
+  for (std::uint32_t leaves : {1u, 2u, 5u, 40u, 200u}) {
+    ProblemSpec p;
+    p.dims.assign(leaves + 1, 2);
+    for (VarIndex v = 1; v <= leaves; ++v) p.addFactor({0, v}, 1, rng);
+    std::vector<std::uint8_t> flags(leaves + 1, 1);
+    flags[0] = 0;
+    INFO(leaves << " leaves");
+    const std::uint32_t collections = checkAgainstReference(p, flags);
+    CHECK(collections >= leaves / 5);
+    checkAgainstReference(p, {});
+  }
+  // The same with the clique already there: a prior on all the leaves.
+  for (std::uint32_t leaves : {3u, 50u}) {
+    ProblemSpec p;
+    p.dims.assign(leaves + 1, 3);
+    std::vector<VarIndex> all;
+    for (VarIndex v = 1; v <= leaves; ++v) {
+      p.addFactor({v, 0}, 1, rng);
+      all.push_back(v);
+    }
+    p.addFactor(all, 1, rng);
+    std::vector<std::uint8_t> flags(leaves + 1, 1);
+    flags[0] = 0;
+    CHECK(checkAgainstReference(p, flags) > 0);
+  }
+  // SLAM windows with their dense prior, landmarks last, many sizes: all at the exact capacity.
+  for (int trial = 0; trial < 20; ++trial) {
+    const std::uint32_t poses = 2 + static_cast<std::uint32_t>(rng() % 80);
+    const std::uint32_t landmarks = 1 + static_cast<std::uint32_t>(rng() % 30);
+    const ProblemSpec p = slamWithPrior(rng, poses, landmarks, landmarks);
+    std::vector<std::uint8_t> flags(p.dims.size(), 0);
+    for (std::uint32_t j = 0; j < landmarks; ++j) flags[poses + j] = 1;
+    checkAgainstReference(p, flags);
+  }
+}
+
+TEST_CASE("MinimumDegree: sized larger than the system, reused across systems, same orders", "[linear][ordering]") {
+  std::mt19937 rng(31);
+  LinearSystemCapacity big;
+  big.max_variables = 400;
+  big.max_factors = 2000;
+  big.max_keys = 6000;
+  Orderer o(big);
+  for (int trial = 0; trial < 30; ++trial) {
+    const ProblemSpec p = trial % 2 ? randomProblem(rng, 1 + static_cast<std::uint32_t>(rng() % 150), 100)
+                                    : slamWithPrior(rng, 2 + static_cast<std::uint32_t>(rng() % 100), 1 + static_cast<std::uint32_t>(rng() % 60), 20);
+    System sys;
+    REQUIRE(sys.build(p) == Status::kOk);
+    const std::vector<std::uint8_t> flags = trial % 3 ? std::vector<std::uint8_t>() : randomFlags(rng, p.dims.size(), 3);
+    REQUIRE(o.md.compute(sys.system, Span<const std::uint8_t>(flags.data(), flags.size()), &o.ordering) == Status::kOk);
+    INFO("trial " << trial);
+    CHECK(orderOf(o.ordering) == referenceMinimumDegree(p, flags));
+  }
+}
+
+TEST_CASE("MinimumDegree: capacity, sizing and overflow", "[linear][ordering]") {
+  std::mt19937 rng(5);
+  const ProblemSpec p = slamWithPrior(rng, 10, 6, 6);
+  System sys;
+  REQUIRE(sys.build(p) == Status::kOk);
+  SECTION("a system beyond the capacity is kCapacityExceeded, in each of the three counts") {
+    for (int which = 0; which < 3; ++which) {
+      LinearSystemCapacity cap = sys.cap;
+      (which == 0 ? cap.max_variables : which == 1 ? cap.max_factors : cap.max_keys) -= 1;
+      Orderer o(cap);
+      LinearSystemCapacity ordering_cap = sys.cap;  // the Ordering itself is large enough
+      Orderer wide(ordering_cap);
+      INFO("which " << which);
+      CHECK(o.md.compute(sys.system, {}, &wide.ordering) == Status::kCapacityExceeded);
+      CHECK(wide.ordering.size() == 0);  // untouched
+    }
+    Orderer exact(sys);
+    CHECK(exact.md.compute(sys.system, {}, &exact.ordering) == Status::kOk);
+    MinimumDegree never_initialized;
+    CHECK(never_initialized.compute(sys.system, {}, &exact.ordering) == Status::kCapacityExceeded);
+  }
+  SECTION("exactly requiredBytes works at any alignment; less than the arrays is kOutOfMemory") {
+    const std::size_t bytes = MinimumDegree::requiredBytes(sys.cap);
+    REQUIRE(bytes > 0);
+    std::vector<unsigned char> buffer(bytes + 8);
+    for (std::size_t shift = 0; shift < 8; ++shift) {
+      Arena arena(buffer.data() + shift, bytes);
+      MinimumDegree md;
+      REQUIRE(md.init(arena, sys.cap) == Status::kOk);
+      Orderer o(sys);
+      REQUIRE(md.compute(sys.system, {}, &o.ordering) == Status::kOk);
+      CHECK(orderOf(o.ordering) == referenceMinimumDegree(p, {}));
+    }
+    // requiredBytes counts 3 bytes of padding for each of the 9 arrays of 4-byte entries.
+    Arena aligned(buffer.data(), bytes - 27);
+    MinimumDegree md;
+    CHECK(md.init(aligned, sys.cap) == Status::kOk);
+    Arena short_arena(buffer.data(), bytes - 28);
+    CHECK(md.init(short_arena, sys.cap) == Status::kOutOfMemory);
+    Orderer o(sys);
+    CHECK(md.compute(sys.system, {}, &o.ordering) == Status::kCapacityExceeded);  // left unusable
+  }
+  SECTION("sizes that do not fit: requiredBytes is 0 and init kInvalidArgument") {
+    std::vector<LinearSystemCapacity> bad(4);
+    bad[0].max_variables = MinimumDegree::kMaxVariables + 1;  // degrees could reach the group bit
+    bad[1].max_variables = 2;
+    bad[1].max_factors = 0xFFFFFFFFu;  // element ids past 32 bits
+    bad[2].max_variables = 2;
+    bad[2].max_keys = 0xFFFFFFFEu;  // pool positions past 32 bits
+    bad[3].max_variables = 0xFFFFFFFFu;
+    for (const LinearSystemCapacity& cap : bad) {
+      INFO(cap.max_variables << " variables, " << cap.max_factors << " factors, " << cap.max_keys << " keys");
+      CHECK(MinimumDegree::requiredBytes(cap) == 0);
+      Arena counter;
+      MinimumDegree md;
+      CHECK(md.init(counter, cap) == Status::kInvalidArgument);
+      unsigned char small[64];
+      Arena arena(small, sizeof(small));
+      CHECK(md.init(arena, cap) == Status::kInvalidArgument);
+    }
+    // Within 32-bit indices but past a 32-bit size_t: 8 bytes per key.
+    LinearSystemCapacity large;
+    large.max_variables = MinimumDegree::kMaxVariables;
+    large.max_factors = 0x7FFFFFFFu;
+    large.max_keys = 0xF0000000u;
+    if (sizeof(std::size_t) == 4) {
+      CHECK(MinimumDegree::requiredBytes(large) == 0);
+    } else {
+      CHECK(MinimumDegree::requiredBytes(large) == 33ull * large.max_variables + 8ull * large.max_factors +
+                                                          8ull * large.max_keys + 27);
+    }
+    LinearSystemCapacity largest_ok;
+    largest_ok.max_variables = MinimumDegree::kMaxVariables;
+    CHECK(MinimumDegree::requiredBytes(largest_ok) > 0);
+  }
+}
+
+TEST_CASE("MinimumDegree: memory is linear in the keys and variables", "[linear][ordering]") {
+  // A 10,000-pose chain (a prior on the first pose, odometry between consecutive ones): the old
+  // adjacency bitset needed n^2/8 = 12.5 MB. Now: 33 bytes per variable, 8 per factor and 8 per key,
+  // and at most 27 of alignment, as ordering.hpp says: 570,019 bytes, 19 per variable and key.
+  const std::uint32_t n = 10000;
+  std::mt19937 rng(3);
+  ProblemSpec p;
+  p.dims.assign(n, 3);
+  p.addFactor({0}, 3, rng);
+  for (VarIndex v = 1; v < n; ++v) p.addFactor({v - 1, v}, 3, rng);
+  System sys;
+  REQUIRE(sys.build(p) == Status::kOk);
+  const LinearSystemCapacity& cap = sys.cap;
+  REQUIRE(cap.max_keys == 2 * n - 1);
+  const std::size_t bytes = MinimumDegree::requiredBytes(cap);
+  const std::size_t formula = 33 * std::size_t(cap.max_variables) + 8 * std::size_t(cap.max_factors) +
+                              8 * std::size_t(cap.max_keys) + 27;
+  CHECK(bytes <= formula);
+  CHECK(bytes + 27 >= formula);
+  CHECK(bytes < 64 * (std::size_t(n) + cap.max_keys));
+  CHECK(bytes * 20 < std::size_t(n) * n / 8);
+  // It orders the chain at that size: from the end with the prior, tied degrees to the lowest index.
+  Orderer o(sys);
+  REQUIRE(o.md.compute(sys.system, {}, &o.ordering) == Status::kOk);
+  bool natural = true;
+  for (std::uint32_t i = 0; i < n; ++i) natural = natural && o.ordering.at(i) == i;
+  CHECK(natural);
+  // Grows by the same amounts per item.
+  LinearSystemCapacity twice = cap;
+  twice.max_variables *= 2;
+  twice.max_factors *= 2;
+  twice.max_keys *= 2;
+  CHECK(MinimumDegree::requiredBytes(twice) - bytes == 33 * std::size_t(cap.max_variables) +
+                                                          8 * std::size_t(cap.max_factors) + 8 * std::size_t(cap.max_keys));
+}
+
 TEST_CASE("LinearSystem: validation and capacity and views and residual", "[linear][linear_system]") {
   LinearSystemCapacity cap;
   cap.max_variables = 4;
