@@ -1493,7 +1493,7 @@ TEST_CASE("SparseQr: the counting mode equals the live peak of the factorization
     const std::uint32_t nv = static_cast<std::uint32_t>(p.dims.size());
     std::vector<Scalar> damping(p.totalDim(), Scalar(0.25));
     for (OrderKind kind : kAllOrders) {
-      Orderer orderer(nv);
+      Orderer orderer(sys);
       makeOrdering(kind, p, sys.system, orderer, rng);
       for (int damped = 0; damped < 2; ++damped) {
         INFO("problem " << t << ", ordering " << name(kind) << (damped ? ", damped" : ""));
@@ -1533,7 +1533,7 @@ TEST_CASE("SparseQr: compressing stacks give the same damped solution as the sta
     const std::uint32_t nv = static_cast<std::uint32_t>(p.dims.size());
     std::vector<Scalar> damping(p.totalDim(), Scalar(0.1));
     for (OrderKind kind : {OrderKind::kNatural, OrderKind::kMinimumDegree}) {
-      Orderer orderer(nv);
+      Orderer orderer(sys);
       makeOrdering(kind, p, sys.system, orderer, rng);
       Solver counter;
       REQUIRE(counter.init(p, 1 << 16) == Status::kOk);
