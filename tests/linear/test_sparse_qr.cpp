@@ -1030,6 +1030,13 @@ ProblemSpec slamWithPrior(std::mt19937& rng, std::uint32_t poses, std::uint32_t 
   return p;
 }
 
+// MinimumDegree's arrays for `c`, as ordering.hpp states them: 41 bytes per variable, 8 per factor
+// and 8 per key. requiredBytes() adds at most kMaxPadding of alignment.
+std::uint64_t arrayBytes(const LinearSystemCapacity& c) {
+  return 41 * std::uint64_t(c.max_variables) + 8 * std::uint64_t(c.max_factors) + 8 * std::uint64_t(c.max_keys);
+}
+constexpr std::uint64_t kMaxPadding = 32;
+
 std::vector<std::uint8_t> randomFlags(std::mt19937& rng, std::size_t n, int one_in) {
   std::vector<std::uint8_t> flags(n);
   for (auto& f : flags) f = rng() % one_in == 0 ? static_cast<std::uint8_t>(1 + rng() % 255) : 0;
@@ -1229,11 +1236,13 @@ TEST_CASE("MinimumDegree: capacity, sizing and overflow", "[linear][ordering]") 
       REQUIRE(md.compute(sys.system, {}, &o.ordering) == Status::kOk);
       CHECK(orderOf(o.ordering) == referenceMinimumDegree(p, {}));
     }
-    // requiredBytes counts 3 bytes of padding for each of the 9 arrays of 4-byte entries.
-    Arena aligned(buffer.data(), bytes - 27);
+    // requiredBytes adds the worst alignment padding; at an aligned address the arrays are all.
+    REQUIRE(bytes >= arrayBytes(sys.cap));
+    CHECK(bytes <= arrayBytes(sys.cap) + kMaxPadding);
+    Arena aligned(buffer.data(), arrayBytes(sys.cap));
     MinimumDegree md;
     CHECK(md.init(aligned, sys.cap) == Status::kOk);
-    Arena short_arena(buffer.data(), bytes - 28);
+    Arena short_arena(buffer.data(), arrayBytes(sys.cap) - 1);
     CHECK(md.init(short_arena, sys.cap) == Status::kOutOfMemory);
     Orderer o(sys);
     CHECK(md.compute(sys.system, {}, &o.ordering) == Status::kCapacityExceeded);  // left unusable
@@ -1264,8 +1273,8 @@ TEST_CASE("MinimumDegree: capacity, sizing and overflow", "[linear][ordering]") 
     if (sizeof(std::size_t) == 4) {
       CHECK(MinimumDegree::requiredBytes(large) == 0);
     } else {
-      CHECK(MinimumDegree::requiredBytes(large) == 33ull * large.max_variables + 8ull * large.max_factors +
-                                                          8ull * large.max_keys + 27);
+      CHECK(MinimumDegree::requiredBytes(large) >= arrayBytes(large));
+      CHECK(MinimumDegree::requiredBytes(large) <= arrayBytes(large) + kMaxPadding);
     }
     LinearSystemCapacity largest_ok;
     largest_ok.max_variables = MinimumDegree::kMaxVariables;
@@ -1275,8 +1284,8 @@ TEST_CASE("MinimumDegree: capacity, sizing and overflow", "[linear][ordering]") 
 
 TEST_CASE("MinimumDegree: memory is linear in the keys and variables", "[linear][ordering]") {
   // A 10,000-pose chain (a prior on the first pose, odometry between consecutive ones): the old
-  // adjacency bitset needed n^2/8 = 12.5 MB. Now: 33 bytes per variable, 8 per factor and 8 per key,
-  // and at most 27 of alignment, as ordering.hpp says: 570,019 bytes, 19 per variable and key.
+  // adjacency bitset needed n^2/8 = 12.5 MB. Now: 41 bytes per variable, 8 per factor and 8 per key
+  // and a few of alignment, as ordering.hpp says: 650,014 bytes, 22 per variable and key.
   const std::uint32_t n = 10000;
   std::mt19937 rng(3);
   ProblemSpec p;
@@ -1288,12 +1297,11 @@ TEST_CASE("MinimumDegree: memory is linear in the keys and variables", "[linear]
   const LinearSystemCapacity& cap = sys.cap;
   REQUIRE(cap.max_keys == 2 * n - 1);
   const std::size_t bytes = MinimumDegree::requiredBytes(cap);
-  const std::size_t formula = 33 * std::size_t(cap.max_variables) + 8 * std::size_t(cap.max_factors) +
-                              8 * std::size_t(cap.max_keys) + 27;
-  CHECK(bytes <= formula);
-  CHECK(bytes + 27 >= formula);
+  CHECK(bytes >= arrayBytes(cap));
+  CHECK(bytes <= arrayBytes(cap) + kMaxPadding);
+  CHECK(arrayBytes(cap) == 649992);
   CHECK(bytes < 64 * (std::size_t(n) + cap.max_keys));
-  CHECK(bytes * 20 < std::size_t(n) * n / 8);
+  CHECK(bytes * 16 < std::size_t(n) * n / 8);  // a nineteenth of the bitset
   // It orders the chain at that size: from the end with the prior, tied degrees to the lowest index.
   Orderer o(sys);
   REQUIRE(o.md.compute(sys.system, {}, &o.ordering) == Status::kOk);
@@ -1305,7 +1313,7 @@ TEST_CASE("MinimumDegree: memory is linear in the keys and variables", "[linear]
   twice.max_variables *= 2;
   twice.max_factors *= 2;
   twice.max_keys *= 2;
-  CHECK(MinimumDegree::requiredBytes(twice) - bytes == 33 * std::size_t(cap.max_variables) +
+  CHECK(MinimumDegree::requiredBytes(twice) - bytes == 41 * std::size_t(cap.max_variables) +
                                                           8 * std::size_t(cap.max_factors) + 8 * std::size_t(cap.max_keys));
 }
 

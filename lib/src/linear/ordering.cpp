@@ -43,11 +43,11 @@ namespace {
 // variable and eliminated ones above all.
 constexpr std::uint32_t kLastGroupBit = 0x80000000u;
 constexpr std::uint32_t kEliminated = 0xFFFFFFFFu;
-// element_count_ of an element merged into a newer one: its pool entries are garbage and its
-// element_first_ names the newer one. A live count is below 2^31 (at most the variables).
+// The count of an element merged into a newer one: its pool entries are garbage and its
+// first names the newer one. A live count is below 2^31 (at most the variables).
 constexpr std::uint32_t kAbsorbed = 0xFFFFFFFFu;
 constexpr std::uint32_t kSeen = 0x80000000u;  // a live count's flag while resolve() runs
-// stale_: what key_ holds.
+// stale_: what a variable's key is.
 constexpr std::uint8_t kExact = 0;
 constexpr std::uint8_t kLowerBound = 1;  // at most the exact key
 constexpr std::uint8_t kUnknown = 2;     // last group, while the first lasts: recounted after
@@ -58,8 +58,8 @@ bool validCapacity(const LinearSystemCapacity& c) {
   const std::uint64_t elements = std::uint64_t(c.max_factors) + c.max_variables;
   const std::uint64_t pool = std::uint64_t(c.max_keys) + c.max_variables;
   if (c.max_variables > MinimumDegree::kMaxVariables || elements > 0xFFFFFFFFu || pool > 0xFFFFFFFFu) return false;
-  // In 4-byte entries: five per variable, two per element, the incidence and the pool (< 2^36).
-  const std::uint64_t entries = 5 * std::uint64_t(c.max_variables) + 2 * elements + c.max_keys + pool;
+  // In 4-byte entries: seven per variable, two per element, the incidence and the pool (< 2^36).
+  const std::uint64_t entries = 7 * std::uint64_t(c.max_variables) + 2 * elements + c.max_keys + pool;
   const std::uint64_t bytes = 4 * entries + c.max_variables;  // and the stale flags
   return bytes <= static_cast<std::size_t>(-1);
 }
@@ -85,14 +85,11 @@ Status MinimumDegree::init(Arena& arena, const LinearSystemCapacity& capacity) {
   // element absorbed. The new list is written while the absorbed ones are still read, so the pool
   // needs the live total plus the new list, at most max_keys + (max_variables - 1).
   const std::size_t pool = std::size_t(capacity.max_keys) + n;
-  key_ = arena.allocate<std::uint32_t>(n);
-  tree_ = arena.allocate<std::uint32_t>(n);
+  tree_ = arena.allocate<std::uint64_t>(2 * n);
   mark_ = arena.allocate<std::uint32_t>(n);
-  var_first_ = arena.allocate<std::uint32_t>(n);
-  var_count_ = arena.allocate<std::uint32_t>(n);
+  vars_ = arena.allocate<List>(n);
   var_elements_ = arena.allocate<std::uint32_t>(capacity.max_keys);
-  element_first_ = arena.allocate<std::uint32_t>(elements);
-  element_count_ = arena.allocate<std::uint32_t>(elements);
+  elements_ = arena.allocate<List>(elements);
   pool_ = arena.allocate<std::uint32_t>(pool);
   stale_ = arena.allocate<std::uint8_t>(n);
   if (arena.counting()) return arena.failed() ? Status::kInvalidArgument : Status::kOk;
@@ -112,10 +109,10 @@ std::uint32_t MinimumDegree::nextEpoch() {
 
 // The live element that `e` was merged into, halving the path on the way.
 std::uint32_t MinimumDegree::root(std::uint32_t e) {
-  while (element_count_[e] == kAbsorbed) {
-    const std::uint32_t parent = element_first_[e];
-    if (element_count_[parent] == kAbsorbed) element_first_[e] = element_first_[parent];
-    e = element_first_[e];
+  while (elements_[e].count == kAbsorbed) {
+    const std::uint32_t parent = elements_[e].first;
+    if (elements_[parent].count == kAbsorbed) elements_[e].first = elements_[parent].first;
+    e = elements_[e].first;
   }
   return e;
 }
@@ -124,16 +121,16 @@ std::uint32_t MinimumDegree::root(std::uint32_t e) {
 // absorbed element stands for the element that absorbed it; several may stand for the same one).
 // The list can only shrink. Elements are told apart by a flag in their count while this runs.
 void MinimumDegree::resolve(VarIndex v) {
-  std::uint32_t* list = var_elements_ + var_first_[v];
+  std::uint32_t* list = var_elements_ + vars_[v].first;
   std::uint32_t kept = 0;
-  for (std::uint32_t i = 0; i < var_count_[v]; ++i) {
+  for (std::uint32_t i = 0; i < vars_[v].count; ++i) {
     const std::uint32_t e = root(list[i]);
-    if ((element_count_[e] & kSeen) != 0) continue;
-    element_count_[e] |= kSeen;
+    if ((elements_[e].count & kSeen) != 0) continue;
+    elements_[e].count |= kSeen;
     list[kept++] = e;
   }
-  for (std::uint32_t i = 0; i < kept; ++i) element_count_[list[i]] &= ~kSeen;
-  var_count_[v] = kept;
+  for (std::uint32_t i = 0; i < kept; ++i) elements_[list[i]].count &= ~kSeen;
+  vars_[v].count = kept;
 }
 
 // Degree = total dimension of the neighbours: the width of the frontal block this variable would
@@ -144,10 +141,10 @@ std::uint32_t MinimumDegree::degree(const LinearSystem& system, VarIndex v) {
   const std::uint32_t epoch = nextEpoch();
   mark_[v] = epoch;
   std::uint32_t total = 0;
-  const std::uint32_t* elements = var_elements_ + var_first_[v];
-  for (std::uint32_t i = 0; i < var_count_[v]; ++i) {
-    const std::uint32_t* vars = pool_ + element_first_[elements[i]];
-    const std::uint32_t count = element_count_[elements[i]];
+  const std::uint32_t* elements = var_elements_ + vars_[v].first;
+  for (std::uint32_t i = 0; i < vars_[v].count; ++i) {
+    const std::uint32_t* vars = pool_ + elements_[elements[i]].first;
+    const std::uint32_t count = elements_[elements[i]].count;
     for (std::uint32_t j = 0; j < count; ++j) {
       if (mark_[vars[j]] == epoch) continue;
       mark_[vars[j]] = epoch;
@@ -157,24 +154,16 @@ std::uint32_t MinimumDegree::degree(const LinearSystem& system, VarIndex v) {
   return total;
 }
 
-// The tree of winners: nodes n_..2n_-1 are the variables (leaves, not stored), node i below n_
-// holds the lesser of its children 2i and 2i+1 by (key, index), so node 1 holds the least key,
-// ties to the lowest index: what a scan would find. (Every node below 2n_ has one parent and
-// reaches 1, for any n_.)
-std::uint32_t MinimumDegree::lesser(std::uint32_t node) const {
-  const std::uint32_t a = 2 * node >= n_ ? 2 * node - n_ : tree_[2 * node];
-  const std::uint32_t b = 2 * node + 1 >= n_ ? 2 * node + 1 - n_ : tree_[2 * node + 1];
-  return key_[b] < key_[a] || (key_[b] == key_[a] && b < a) ? b : a;
-}
-
-// Up from v's leaf until a node keeps its winner and that winner is not v: above it, nothing the
-// comparisons read has changed.
+// The tree of the least key: node n_ + v holds v's key and index as (key << 32 | v), node i below
+// n_ the lesser of its children 2i and 2i+1, so node 1 holds the least key, ties to the lowest
+// index: what a scan would find. (Every node below 2n_ has one parent and reaches 1, for any n_.)
+// All the way up, without a branch: where a walk could stop is a coin toss.
 void MinimumDegree::setKey(VarIndex v, std::uint32_t key) {
-  key_[v] = key;
-  for (std::uint32_t i = (n_ + v) >> 1; i != 0; i >>= 1) {
-    const std::uint32_t winner = lesser(i);
-    if (winner == tree_[i] && winner != v) break;
-    tree_[i] = winner;
+  std::uint32_t i = n_ + v;
+  tree_[i] = std::uint64_t(key) << 32 | v;
+  for (i >>= 1; i != 0; i >>= 1) {
+    const std::uint64_t a = tree_[2 * i], b = tree_[2 * i + 1];
+    tree_[i] = b < a ? b : a;
   }
 }
 
@@ -184,12 +173,12 @@ void MinimumDegree::setKey(VarIndex v, std::uint32_t key) {
 void MinimumDegree::collect() {
   std::uint32_t write = 0;
   for (std::uint32_t e = 0; e < num_elements_; ++e) {
-    const std::uint32_t count = element_count_[e];
+    const std::uint32_t count = elements_[e].count;
     if (count == kAbsorbed) continue;
-    const std::uint32_t read = element_first_[e];
+    const std::uint32_t read = elements_[e].first;
     if (read != write)
       for (std::uint32_t i = 0; i < count; ++i) pool_[write + i] = pool_[read + i];
-    element_first_[e] = write;
+    elements_[e].first = write;
     write += count;
   }
   pool_used_ = write;
@@ -207,30 +196,30 @@ Status MinimumDegree::compute(const LinearSystem& system, Span<const std::uint8_
   collections_ = 0;
 
   // The incidence both ways: element f is factor f, each variable lists its factors in order.
-  for (std::uint32_t v = 0; v < n; ++v) var_count_[v] = 0;
+  for (std::uint32_t v = 0; v < n; ++v) vars_[v].count = 0;
   std::uint64_t keys = 0;
   for (std::uint32_t f = 0; f < m; ++f) {
     const FactorView view = system.factor(f);
     keys += view.num_keys;
-    for (std::uint32_t k = 0; k < view.num_keys; ++k) ++var_count_[view.keys[k]];
+    for (std::uint32_t k = 0; k < view.num_keys; ++k) ++vars_[view.keys[k]].count;
   }
   if (keys > capacity_.max_keys) return Status::kCapacityExceeded;
   n_ = n;
   std::uint32_t first = 0;
   for (std::uint32_t v = 0; v < n; ++v) {
-    var_first_[v] = first;
-    first += var_count_[v];
-    var_count_[v] = 0;
+    vars_[v].first = first;
+    first += vars_[v].count;
+    vars_[v].count = 0;
   }
   pool_used_ = 0;
   for (std::uint32_t f = 0; f < m; ++f) {
     const FactorView view = system.factor(f);
-    element_first_[f] = pool_used_;
-    element_count_[f] = view.num_keys;
+    elements_[f].first = pool_used_;
+    elements_[f].count = view.num_keys;
     for (std::uint32_t k = 0; k < view.num_keys; ++k) {
       const VarIndex v = view.keys[k];
       pool_[pool_used_++] = v;
-      var_elements_[var_first_[v] + var_count_[v]++] = f;
+      var_elements_[vars_[v].first + vars_[v].count++] = f;
     }
   }
   num_elements_ = m;
@@ -239,11 +228,11 @@ Status MinimumDegree::compute(const LinearSystem& system, Span<const std::uint8_
   auto group = [&](VarIndex v) { return !last_group.empty() && last_group[v] != 0 ? kLastGroupBit : 0u; };
   std::uint32_t first_group_left = 0;
   for (std::uint32_t v = 0; v < n; ++v) {
-    key_[v] = degree(system, v) | group(v);
+    tree_[n + v] = std::uint64_t(degree(system, v) | group(v)) << 32 | v;
     stale_[v] = kExact;
     if (group(v) == 0) ++first_group_left;
   }
-  for (std::uint32_t i = n; i-- > 1;) tree_[i] = lesser(i);
+  for (std::uint32_t i = n; i-- > 1;) tree_[i] = tree_[2 * i + 1] < tree_[2 * i] ? tree_[2 * i + 1] : tree_[2 * i];
 
   for (std::uint32_t step = 0; step < n; ++step) {
     // The least key: least degree, from the first group while it lasts; ties to the lowest index.
@@ -272,10 +261,10 @@ Status MinimumDegree::compute(const LinearSystem& system, Span<const std::uint8_
     // the elimination graph would get. Room for it first: at most the other variables of those
     // elements, and at most the variables left.
     resolve(best);
-    const std::uint32_t* elements = var_elements_ + var_first_[best];
-    const std::uint32_t count = var_count_[best];
+    const std::uint32_t* elements = var_elements_ + vars_[best].first;
+    const std::uint32_t count = vars_[best].count;
     std::uint64_t bound = 0;
-    for (std::uint32_t i = 0; i < count; ++i) bound += element_count_[elements[i]] - 1;  // each holds best
+    for (std::uint32_t i = 0; i < count; ++i) bound += elements_[elements[i]].count - 1;  // each holds best
     if (bound > n - 1 - step) bound = n - 1 - step;
     if (bound > pool_size_ - pool_used_) {
       collect();
@@ -289,8 +278,8 @@ Status MinimumDegree::compute(const LinearSystem& system, Span<const std::uint8_
     mark_[best] = epoch;
     std::uint32_t merged_dim = 0;
     for (std::uint32_t i = 0; i < count; ++i) {
-      const std::uint32_t* vars = pool_ + element_first_[elements[i]];
-      const std::uint32_t size = element_count_[elements[i]];
+      const std::uint32_t* vars = pool_ + elements_[elements[i]].first;
+      const std::uint32_t size = elements_[elements[i]].count;
       for (std::uint32_t j = 0; j < size; ++j) {
         if (mark_[vars[j]] == epoch) continue;
         mark_[vars[j]] = epoch;
@@ -301,13 +290,13 @@ Status MinimumDegree::compute(const LinearSystem& system, Span<const std::uint8_
     // The absorbed elements point to the new one. Each variable of the new element had one of
     // them in its list, so its entries stand for the new element from now on: no list grows
     // (resolve()). If best had no neighbours, they held best alone and nothing else refers to them.
-    var_count_[best] = 0;
-    for (std::uint32_t i = 0; i < count; ++i) element_count_[elements[i]] = kAbsorbed;
+    vars_[best].count = 0;
+    for (std::uint32_t i = 0; i < count; ++i) elements_[elements[i]].count = kAbsorbed;
     if (pool_used_ == start) continue;
     const std::uint32_t merged = num_elements_++;
-    for (std::uint32_t i = 0; i < count; ++i) element_first_[elements[i]] = merged;
-    element_first_[merged] = start;
-    element_count_[merged] = pool_used_ - start;
+    for (std::uint32_t i = 0; i < count; ++i) elements_[elements[i]].first = merged;
+    elements_[merged].first = start;
+    elements_[merged].count = pool_used_ - start;
     // Only these variables' neighbourhoods changed; each one's degree is counted again once it
     // could be the least (above). Until then a lower bound stands in: it lost `best` and nothing
     // else, and it neighbours the rest of the new element. The last group's degrees cannot matter
@@ -319,7 +308,7 @@ Status MinimumDegree::compute(const LinearSystem& system, Span<const std::uint8_
         stale_[u] = kUnknown;
         continue;
       }
-      const std::uint32_t old = key_[u] & ~kLastGroupBit;
+      const std::uint32_t old = key(u) & ~kLastGroupBit;
       std::uint32_t lower = old > best_dim ? old - best_dim : 0;
       if (lower < merged_dim - system.dim(u)) lower = merged_dim - system.dim(u);
       stale_[u] = kLowerBound;

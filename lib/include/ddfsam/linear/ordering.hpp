@@ -44,8 +44,8 @@ class Ordering {
 /// elimination graph. Ties go to the lowest index, so it is deterministic, and the order is the
 /// one a recount of every degree after every elimination would give.
 ///
-/// Memory is linear in the capacity it is sized for: 33 bytes per variable, 8 per factor and 8 per
-/// key (max_variables, max_factors, max_keys), plus at most 27 of alignment: the incidence both
+/// Memory is linear in the capacity it is sized for: 41 bytes per variable, 8 per factor and 8 per
+/// key (max_variables, max_factors, max_keys), plus at most 22 of alignment: the incidence both
 /// ways (variable -> elements, element -> variables), room for the elements elimination creates,
 /// and per-variable headers (degree, a tree of the least degree, a marker, list bounds).
 /// Time: O(sum over factors of num_keys^2) to start; eliminating v costs the sizes of its elements
@@ -77,21 +77,23 @@ class MinimumDegree {
   std::uint32_t nextEpoch();
   std::uint32_t root(std::uint32_t e);
   void resolve(VarIndex v);
-  std::uint32_t lesser(std::uint32_t node) const;
-  VarIndex least() const { return n_ > 1 ? tree_[1] : 0; }
+  std::uint32_t key(VarIndex v) const { return static_cast<std::uint32_t>(tree_[n_ + v] >> 32); }
+  VarIndex least() const { return static_cast<VarIndex>(tree_[1]); }
   void setKey(VarIndex v, std::uint32_t key);
   void collect();
 
-  std::uint32_t* key_ = nullptr;            // per variable: see compute()
-  std::uint32_t* tree_ = nullptr;           // per variable: the least key (see lesser())
+  std::uint64_t* tree_ = nullptr;           // 2 per variable: the keys (see compute()), the least
   std::uint32_t* mark_ = nullptr;           // per variable: == epoch_ when seen in the current pass
-  std::uint32_t* var_first_ = nullptr;      // per variable: start of its element list in var_elements_
-  std::uint32_t* var_count_ = nullptr;      // per variable: length of that list (never grows)
+  struct List {
+    std::uint32_t first;  // where it starts
+    std::uint32_t count;  // how many
+  };
+  List* vars_ = nullptr;                    // per variable: its elements in var_elements_ (never grows)
   std::uint32_t* var_elements_ = nullptr;   // max_keys: the elements of each variable
-  std::uint32_t* element_first_ = nullptr;  // per element: start of its variables in the pool
-  std::uint32_t* element_count_ = nullptr;  // per element: how many, or kAbsorbed (then first: by what)
+  List* elements_ = nullptr;                // per element: its variables in the pool; count kAbsorbed:
+                                            // merged into the element `first`
   std::uint32_t* pool_ = nullptr;           // max_keys + max_variables: the variables of each element
-  std::uint8_t* stale_ = nullptr;           // per variable: whether key_ is exact (see compute())
+  std::uint8_t* stale_ = nullptr;           // per variable: whether its key is exact (see compute())
   LinearSystemCapacity capacity_;           // max_scalars unused
   std::uint32_t pool_size_ = 0;
   std::uint32_t pool_used_ = 0;     // end of the last list written
