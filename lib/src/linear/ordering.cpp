@@ -60,7 +60,7 @@ bool validCapacity(const LinearSystemCapacity& c) {
   if (c.max_variables > MinimumDegree::kMaxVariables || elements > 0xFFFFFFFFu || pool > 0xFFFFFFFFu) return false;
   // In 4-byte entries: seven per variable, two per element, the incidence and the pool (< 2^36).
   const std::uint64_t entries = 7 * std::uint64_t(c.max_variables) + 2 * elements + c.max_keys + pool;
-  const std::uint64_t bytes = 4 * entries + c.max_variables;  // and the stale flags
+  const std::uint64_t bytes = 4 * entries + c.max_variables + 64;  // the stale flags, alignment
   return bytes <= static_cast<std::size_t>(-1);
 }
 
