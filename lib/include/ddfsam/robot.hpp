@@ -36,7 +36,9 @@ struct RobotConfig {
   std::uint32_t neighborhood_max_landmarks = 0;
   /// Sparse solver workspace of the neighbourhood map (0: the guaranteed bound, docs/memory.md).
   std::size_t neighborhood_workspace_bytes = 0;
-  /// How the own condensed graph is coded on the wire.
+  /// How the own condensed graph is coded on the wire, and the team's: the slots hold blobs of
+  /// this precision at team_max_landmarks (a peer's larger blob, say in a finer precision, is
+  /// refused like any oversized one). Every robot of a team uses the same.
   wire::Precision precision = wire::kDefaultPrecision;
   /// Radio protocol settings: mtu, tables, intervals and retries. own_robot_id, max_slots,
   /// max_blob_bytes and the validator are filled in by the Robot and ignored here.
