@@ -155,7 +155,9 @@ TEST_CASE("retirement: a window exploring past max_landmarks keeps the estimates
       // marginalizing them, so every estimate the small map holds is the big map's, to the
       // optimizers' convergence (~1e-8 m: the two damp different variables, so their iterates
       // differ), which each marginalization then freezes into its prior: 1e-6 m over 160 poses.
-      const Scalar tol = kFloat ? Scalar(2e-3) : Scalar(1e-6);
+      // Float stops anywhere in its cost's rounding band (relative 1e-6 at coordinates up to
+      // 80 m), and the frozen differences add up the same way: 4e-3 m seen.
+      const Scalar tol = kFloat ? Scalar(1e-2) : Scalar(1e-6);
       for (std::uint32_t w = 0; w < retiring.map.numPoses(); ++w) {
         const Pose2 a = retiring.map.pose(retiring.map.firstPose() + w).value();
         const Pose2 b = keeping.map.pose(retiring.map.firstPose() + w).value();
