@@ -1498,7 +1498,6 @@ TEST_CASE("SparseQr: the counting mode equals the live peak of the factorization
     System sys;
     REQUIRE(sys.build(p) == Status::kOk);
     const Dense dense = assembleDense(p);
-    const std::uint32_t nv = static_cast<std::uint32_t>(p.dims.size());
     std::vector<Scalar> damping(p.totalDim(), Scalar(0.25));
     for (OrderKind kind : kAllOrders) {
       Orderer orderer(sys);
@@ -1538,7 +1537,6 @@ TEST_CASE("SparseQr: compressing stacks give the same damped solution as the sta
     const ProblemSpec p = trial < 2 ? slamProblem(rng, 12, 20) : randomProblem(rng, 16, 60);
     System sys;
     REQUIRE(sys.build(p) == Status::kOk);
-    const std::uint32_t nv = static_cast<std::uint32_t>(p.dims.size());
     std::vector<Scalar> damping(p.totalDim(), Scalar(0.1));
     for (OrderKind kind : {OrderKind::kNatural, OrderKind::kMinimumDegree}) {
       Orderer orderer(sys);
